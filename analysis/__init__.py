@@ -1,0 +1,1 @@
+"""analysis of mlmp-brian (installed as mlmp_brian.analysis)."""

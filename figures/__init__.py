@@ -1,0 +1,1 @@
+"""figures of mlmp-brian (installed as mlmp_brian.figures)."""

@@ -1,0 +1,20 @@
+"""mlmp-brian: the multi-layered multi-pattern CPG (Nassour et al. 2014) in Brian2.
+
+The neural controller of the paper as editable Brian2 equation files and circuit
+files (``mlmp_brian.networks``), a NAO H25 body in PyBullet (``mlmp_brian.robot``),
+metrics (``mlmp_brian.analysis``) and one script per paper figure
+(``mlmp_brian.figures``).
+"""
+import os as _os
+
+__version__ = "0.1.0"
+
+# In a source checkout the data and code folders of the design card sit beside
+# this package (``analysis/``, ``figures/``, ``networks/``, ``robot/``); once
+# installed, setup.py maps them inside it.  Extending ``__path__`` lets
+# ``import mlmp_brian.analysis`` work the same way in both cases.
+_here = _os.path.dirname(_os.path.abspath(__file__))
+_checkout = _os.path.dirname(_here)
+if not _os.path.isdir(_os.path.join(_here, "analysis")) and _os.path.isfile(
+        _os.path.join(_checkout, "setup.py")):
+    __path__.append(_checkout)  # noqa: F821  (module attribute of a package)

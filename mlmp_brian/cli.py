@@ -1,0 +1,63 @@
+"""The ``mlmp`` command line.
+
+Each subcommand lives in ``mlmp_brian/commands/<name>.py`` with two functions:
+``register(subparsers)`` (argparse only, no heavy imports) and ``run(args)``
+(returns the exit status).  Bad input raises :class:`~mlmp_brian.errors.InputError`,
+reported here as one line on stderr with exit status 2.
+"""
+import argparse
+import importlib
+import sys
+
+from mlmp_brian import __version__
+from mlmp_brian.errors import InputError
+
+#: subcommand modules, in the order ``mlmp --help`` lists them
+COMMANDS = ("cell", "figure", "network", "stand", "walk", "sweep")
+
+
+class _Parser(argparse.ArgumentParser):
+    def error(self, message):  # argparse's own errors exit 2 too; keep its format
+        self.print_usage(sys.stderr)
+        self.exit(2, f"{self.prog}: error: {message}\n")
+
+
+def build_parser():
+    parser = _Parser(
+        prog="mlmp",
+        description=("The multi-layered multi-pattern CPG of Nassour et al. (2014) in Brian2, "
+                     "driving a simulated NAO H25 in PyBullet."),
+        epilog="Run 'mlmp COMMAND --help' for the options of each command.",
+    )
+    parser.add_argument("--version", action="version", version=f"mlmp-brian {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
+    for name in COMMANDS:
+        try:
+            module = importlib.import_module(f"mlmp_brian.commands.{name}")
+        except ModuleNotFoundError as exc:
+            if exc.name == f"mlmp_brian.commands.{name}":
+                continue  # command not part of this build
+            raise
+        module.register(sub)
+    return parser
+
+
+def main(argv=None):
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 2
+    try:
+        status = args.func(args)
+    except InputError as exc:
+        print(f"mlmp {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"mlmp {args.command}: interrupted", file=sys.stderr)
+        return 130
+    return 0 if status is None else int(status)
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

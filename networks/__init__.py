@@ -1,0 +1,1 @@
+"""networks of mlmp-brian (installed as mlmp_brian.networks)."""

@@ -1,0 +1,1 @@
+"""robot of mlmp-brian (installed as mlmp_brian.robot)."""
