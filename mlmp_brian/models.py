@@ -1,0 +1,291 @@
+"""Neuron models as text: reading and checking ``.eqs`` files.
+
+An equation file has three sections::
+
+    [equations]     Brian2 equation syntax, every line with its unit
+    [parameters]    name = value [unit]   # comment      (one per line)
+    [ports]         output = VAR            what downstream synapses read
+                    state = VAR, VAR        (optional) the state variables
+
+Every parameter becomes a per-neuron ``(constant)`` variable of the group, so
+that each joint (or each cell of a parameter map) can have its own value.
+Inputs from another population X arrive in a variable ``I_x`` (lower case) that
+the model declares, e.g. ``I_rg : 1``; the network builder fills them with
+summed synapses.
+"""
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mlmp_brian.errors import InputError
+from mlmp_brian.resources import equations_dir
+
+_SECTIONS = ("equations", "parameters", "ports")
+_PORT_KEYS = ("output", "coupling", "state")
+_NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
+_IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
+
+
+def _units_namespace():
+    from brian2.units import allunits, fundamentalunits, stdunits
+    ns = {}
+    for module in (allunits, stdunits):
+        for name in dir(module):
+            obj = getattr(module, name)
+            if isinstance(obj, fundamentalunits.Unit):
+                ns[name] = obj
+    return ns
+
+
+_UNITS = None
+
+
+def parse_quantity(text, source=None, key=None):
+    """Parse ``"0.1 second"``, ``"50 ms"``, ``"4.6"`` (or a number) into a Brian2 quantity.
+
+    Raises
+    ------
+    InputError
+        If the text is not a number followed by an optional Brian2 unit.
+    """
+    global _UNITS
+    from brian2.units.fundamentalunits import Quantity
+    if isinstance(text, bool):
+        raise InputError(f"expected a number (with a unit where it has one), got {text!r}",
+                         source, key)
+    if isinstance(text, (int, float)):
+        return float(text)
+    if isinstance(text, Quantity):
+        return text
+    m = _NUMBER.match(str(text))
+    if not m:
+        raise InputError(f"expected a number with an optional unit (e.g. '0.1 second', "
+                         f"'50 ms', '4.6'), got {text!r}", source, key)
+    value = float(m.group(1))
+    unit_text = m.group(2).strip().lstrip("*").strip()
+    if not unit_text:
+        return value
+    if _UNITS is None:
+        _UNITS = _units_namespace()
+    try:
+        unit = eval(unit_text, {"__builtins__": {}}, _UNITS)  # units only, no builtins
+    except Exception:
+        raise InputError(f"unknown unit {unit_text!r} in {text!r} (use Brian2 unit names: "
+                         "second, ms, Hz, ...)", source, key) from None
+    return value * unit
+
+
+def same_dimensions(a, b):
+    """True if quantities (or floats) ``a`` and ``b`` have the same physical dimensions."""
+    from brian2.units.fundamentalunits import get_dimensions
+    return get_dimensions(a) == get_dimensions(b)
+
+
+def unit_name(value):
+    """Brian2 unit string of a default value, for equation declarations (``second``, ``1``)."""
+    from brian2.units.fundamentalunits import get_dimensions, get_unit
+    dims = get_dimensions(value)
+    if dims.is_dimensionless:
+        return "1"
+    return repr(get_unit(dims))
+
+
+def check_value(name, value, default, source, key=None):
+    """Parse ``value`` and check it has the dimensions of the model's ``default``."""
+    q = parse_quantity(value, source, key or name)
+    if isinstance(value, (int, float)) and not isinstance(value, bool):
+        # a bare number means the parameter's SI unit (e.g. seconds)
+        from brian2.units.fundamentalunits import get_unit, get_dimensions
+        q = float(value) * get_unit(get_dimensions(default)) if not same_dimensions(
+            1.0, default) else float(value)
+    if not same_dimensions(q, default):
+        raise InputError(f"wrong unit for {name}: got {value!r}, expected a quantity in "
+                         f"{unit_name(default)}", source, key or name)
+    return q
+
+
+@dataclass
+class NeuronModel:
+    """One population's neuron model, read from an ``.eqs`` file.
+
+    Attributes
+    ----------
+    name : str
+        The model's name (the file stem).
+    path : Path
+        The file it came from.
+    equations : str
+        The ``[equations]`` section, Brian2 syntax.
+    parameters : dict
+        Default value of each parameter (float or Brian2 quantity).
+    output : str
+        Variable read by downstream synapses.
+    state : tuple of str
+        State variables (for phase plots and checks).
+    coupling : str
+        Variable read by synapses from the same population (RG -> RG); the output
+        unless the file names another.
+    """
+
+    name: str
+    path: Path
+    equations: str
+    parameters: dict
+    output: str
+    state: tuple = ()
+    coupling: str = None
+    comments: dict = field(default_factory=dict)
+
+    def full_equations(self, extra=""):
+        """Brian2 equations including one ``(constant)`` line per parameter."""
+        lines = [self.equations.rstrip()]
+        for pname, default in self.parameters.items():
+            lines.append(f"{pname} : {unit_name(default)} (constant)")
+        if extra:
+            lines.append(extra)
+        return "\n".join(lines) + "\n"
+
+    def variables(self):
+        """Names declared in the equations (state variables and subexpressions)."""
+        from brian2 import Equations
+        return set(Equations(self.equations).names)
+
+    def input_ports(self):
+        """Variables named ``I_<population>`` that synapses may fill."""
+        return {v for v in self.variables() if v.startswith("I_")}
+
+
+def resolve_model_path(spec, relative_to=None):
+    """A model given as a built-in name (``rowat_selverston``) or as a file path."""
+    p = Path(spec)
+    candidates = []
+    if p.suffix:
+        if relative_to is not None and not p.is_absolute():
+            candidates.append(Path(relative_to).parent / p)
+        candidates.append(p)
+    else:
+        candidates.append(equations_dir() / f"{spec}.eqs")
+    for c in candidates:
+        if c.is_file():
+            return c
+    return candidates[0]
+
+
+def builtin_models():
+    """Names of the shipped models."""
+    return sorted(p.stem for p in equations_dir().glob("*.eqs"))
+
+
+def load_model(spec, relative_to=None, referenced_from=None):
+    """Read and check an equation file.
+
+    Parameters
+    ----------
+    spec : str or Path
+        Built-in model name or path of an ``.eqs`` file.
+    relative_to : Path, optional
+        A relative path is looked up beside this file first (the network file).
+    referenced_from : tuple (file, key), optional
+        Where the model was named, for the error message if it is missing.
+
+    Raises
+    ------
+    InputError
+        Missing file, unknown section or key, malformed parameter, equations that
+        do not parse, or an output port that is not declared.
+    """
+    path = resolve_model_path(spec, relative_to)
+    if not path.is_file():
+        src, key = referenced_from or (None, None)
+        raise InputError(f"equation file {str(path)!r} not found (built-in models: "
+                         f"{', '.join(builtin_models())})", src, key)
+    text = path.read_text(encoding="utf-8")
+    sections = {s: [] for s in _SECTIONS}
+    current = None
+    for lineno, raw in enumerate(text.splitlines(), 1):
+        stripped = raw.strip()
+        m = re.match(r"^\[(\w+)\]\s*(#.*)?$", stripped)
+        if m:
+            current = m.group(1)
+            if current not in _SECTIONS:
+                raise InputError(f"unknown section [{current}], expected one of "
+                                 f"{', '.join('[' + s + ']' for s in _SECTIONS)}",
+                                 path, f"line {lineno}")
+            continue
+        if not stripped or stripped.startswith("#"):
+            continue
+        if current is None:
+            raise InputError("text before the first section; expected [equations]", path,
+                             f"line {lineno}")
+        sections[current].append((lineno, raw))
+    if not sections["equations"]:
+        raise InputError("no [equations] section", path)
+
+    params, comments = {}, {}
+    for lineno, raw in sections["parameters"]:
+        body, _, comment = raw.partition("#")
+        name, eq, value = body.partition("=")
+        name = name.strip()
+        if not eq or not _IDENT.match(name):
+            raise InputError(f"expected 'name = value [unit]', got {raw.strip()!r}", path,
+                             f"line {lineno}")
+        if name in params:
+            raise InputError(f"parameter {name!r} declared twice", path, f"line {lineno}")
+        params[name] = parse_quantity(value.strip(), path, f"line {lineno} ({name})")
+        comments[name] = comment.strip()
+
+    ports = {}
+    for lineno, raw in sections["ports"]:
+        body = raw.partition("#")[0]
+        key, eq, value = body.partition("=")
+        key = key.strip()
+        if not eq or key not in _PORT_KEYS:
+            raise InputError(f"unknown port line {raw.strip()!r}; expected one of "
+                             f"{', '.join(_PORT_KEYS)} = VARIABLE", path, f"line {lineno}")
+        ports[key] = [v.strip() for v in value.split(",") if v.strip()]
+
+    eq_lines = []
+    eq_lineno = []
+    for lineno, raw in sections["equations"]:
+        eq_lines.append(raw)
+        eq_lineno.append(lineno)
+    equations = "\n".join(eq_lines)
+    from brian2 import Equations
+    try:
+        eqs = Equations(equations)
+    except Exception as exc:  # Brian2 raises several types for syntax/unit errors
+        bad = _first_bad_line(eq_lines, eq_lineno)
+        raise InputError(f"equations do not parse: {str(exc).splitlines()[0] if str(exc) else exc!r}",
+                         path, bad or "[equations]") from None
+    clash = set(eqs.names) & set(params)
+    if clash:
+        raise InputError(f"{', '.join(sorted(clash))} declared both as a variable and as a "
+                         "parameter", path, "[parameters]")
+    if "output" not in ports or len(ports["output"]) != 1:
+        raise InputError("missing 'output = VARIABLE' in [ports]", path, "[ports]")
+    output = ports["output"][0]
+    if output not in eqs.names:
+        raise InputError(f"output {output!r} is not a variable of the equations "
+                         f"(declared: {', '.join(sorted(eqs.names))})", path, "[ports] output")
+    state = tuple(ports.get("state", ()))
+    for s in state:
+        if s not in eqs.names:
+            raise InputError(f"state variable {s!r} is not declared in the equations", path,
+                             "[ports] state")
+    coupling = ports.get("coupling", [output])[0]
+    if coupling not in eqs.names:
+        raise InputError(f"coupling variable {coupling!r} is not declared in the equations",
+                         path, "[ports] coupling")
+    return NeuronModel(path.stem, path, equations, params, output, state, coupling=coupling,
+                       comments=comments)
+
+
+def _first_bad_line(lines, numbers):
+    """Line number of the first equation line that does not parse on its own."""
+    from brian2 import Equations
+    for raw, lineno in zip(lines, numbers):
+        try:
+            Equations(raw)
+        except Exception:
+            return f"line {lineno}"
+    return None
