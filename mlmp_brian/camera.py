@@ -5,6 +5,7 @@ display) and follows the robot's torso.  Nothing renders unless a frame is
 asked for: the body's physics loop never calls the camera, the caller does
 (e.g. every 4th control tick for a 25 fps video of a 10 ms loop).
 """
+import os
 from pathlib import Path
 
 import numpy as np
@@ -86,12 +87,20 @@ class FollowCamera:
         if suffix not in (".mp4", ".gif"):
             raise InputError("video files must end in .mp4 or .gif", source=path)
         with atomic_path(path) as tmp:
-            if suffix == ".mp4":
-                writer = imageio.get_writer(tmp, format="FFMPEG", mode="I", fps=fps,
-                                            codec="libx264", macro_block_size=8)
-            else:
-                writer = imageio.get_writer(tmp, format="GIF", mode="I", duration=1.0 / fps)
-            with writer:
-                for frame in self.frames:
-                    writer.append_data(frame)
+            # the writers pick their format from the suffix: write beside, then move
+            named = tmp.with_name(tmp.name + suffix)
+            try:
+                if suffix == ".mp4":
+                    writer = imageio.get_writer(named, format="FFMPEG", mode="I", fps=fps,
+                                                codec="libx264", macro_block_size=8)
+                else:
+                    writer = imageio.get_writer(named, format="GIF", mode="I",
+                                                duration=1.0 / fps)
+                with writer:
+                    for frame in self.frames:
+                        writer.append_data(frame)
+                os.replace(named, tmp)
+            finally:
+                if named.exists():
+                    named.unlink()
         return path

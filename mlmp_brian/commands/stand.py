@@ -45,8 +45,27 @@ def parse_push(text):
     return tuple(values)
 
 
-def simulate(duration, slope=0.0, friction=1.0, pushes=(), camera=None, frame_every=4):
-    """Hold the walking posture for ``duration`` s; return the summary and time series."""
+def simulate(duration, slope=0.0, friction=1.0, pushes=(), video_dir=None, frame_every=4):
+    """Hold the walking posture for ``duration`` s; return the summary and time series.
+
+    Parameters
+    ----------
+    duration : float
+        Simulated time (s).
+    slope, friction : float
+        Ground slope (deg) and friction coefficient.
+    pushes : sequence of tuple
+        ``(force N, duration s, start s, direction deg)`` for each push.
+    video_dir : Path, optional
+        If given, write ``stand.mp4`` (one frame every ``frame_every`` control
+        ticks) and ``stand_snapshot.png`` there.
+
+    Returns
+    -------
+    summary : dict
+    series : ndarray, shape (ticks, 8)
+        time (s), CoM x y z (m), left and right FSR sums (N), torso roll and pitch (rad).
+    """
     import numpy as np
 
     from mlmp_brian.body import NaoBody
@@ -57,7 +76,7 @@ def simulate(duration, slope=0.0, friction=1.0, pushes=(), camera=None, frame_ev
         for push in pushes:
             body.add_push(*push)
         cam = None
-        if camera is not None:
+        if video_dir is not None:
             from mlmp_brian.camera import FollowCamera
             cam = FollowCamera(body)
         n = int(round(duration / body.control_dt))
@@ -91,7 +110,8 @@ def simulate(duration, slope=0.0, friction=1.0, pushes=(), camera=None, frame_ev
             "control_dt_s": body.control_dt,
         }
         if cam is not None:
-            summary["_camera"] = cam
+            cam.write_video(video_dir / "stand.mp4", fps=1.0 / (frame_every * body.control_dt))
+            cam.snapshot(video_dir / "stand_snapshot.png")
         return summary, series
 
 
@@ -134,13 +154,9 @@ def run(args):
     out = Path(args.out)
     if out.exists() and not out.is_dir():
         raise InputError("output path exists and is not a folder", source=out)
-    summary, series = simulate(args.duration, args.slope, args.friction, pushes,
-                               camera=True if args.video else None)
-    cam = summary.pop("_camera", None)
     out.mkdir(parents=True, exist_ok=True)
-    if cam is not None:
-        cam.write_video(out / "stand.mp4", fps=1.0 / (4 * summary["control_dt_s"]))
-        cam.snapshot(out / "stand_snapshot.png")
+    summary, series = simulate(args.duration, args.slope, args.friction, pushes,
+                               video_dir=out if args.video else None)
     plot(series, out / "stand.png",
          f"NAO walking posture, slope {args.slope} deg, friction {args.friction}")
     parameters = {"duration_s": args.duration, "slope_deg": args.slope,
