@@ -1,0 +1,288 @@
+"""The NAO body: model facts, standing, slopes, pushes, determinism, bad input."""
+import json
+import math
+import warnings
+
+import numpy as np
+import pybullet as p
+import pytest
+
+from mlmp_brian import nao_model
+from mlmp_brian.body import NaoBody, TargetClipped, WALKING_POSTURE, convex_hull
+from mlmp_brian.errors import InputError
+
+
+@pytest.fixture(scope="module")
+def stand10():
+    """10 s in the walking posture on flat ground (shared by several tests)."""
+    with NaoBody() as body:
+        first = body.sensors()
+        rows, fsr = [], []
+        for _ in range(1000):
+            body.step()
+            s = body.sensors()
+            rows.append(s.com)
+            fsr.append(s.fsr.sum())
+        yield {"body_mass": body.total_mass(), "first": first, "last": s,
+               "com": np.array(rows), "fsr": np.array(fsr), "fell": body.fell(),
+               "hyp": (s.q[body.index("LHipYawPitch")], s.q[body.index("RHipYawPitch")])}
+
+
+# ----------------------------------------------------------------- the model
+def test_committed_urdf_is_a_fresh_generation():
+    assert nao_model.default_urdf_path().read_text(encoding="utf-8") == nao_model.urdf_text()
+
+
+def test_masses_total_and_each_link_exact():
+    with NaoBody() as body:
+        assert abs(body.total_mass() - nao_model.PUBLISHED_TOTAL_MASS) \
+            < 0.02 * nao_model.PUBLISHED_TOTAL_MASS
+        masses = body.link_masses()
+    assert len(masses) == 25
+    for link, mass in masses.items():
+        key = link if link in nao_model.LINK_MASSES else link[1:]
+        assert mass == nao_model.LINK_MASSES[key], link
+
+
+def _zero_pose_frames():
+    """Link frame positions (m) of the model at q = 0 with the torso at the origin."""
+    cid = p.connect(p.DIRECT)
+    try:
+        robot = p.loadURDF(str(nao_model.default_urdf_path()), physicsClientId=cid)
+        frames, aabb = {}, {}
+        for i in range(p.getNumJoints(robot, physicsClientId=cid)):
+            info = p.getJointInfo(robot, i, physicsClientId=cid)
+            state = p.getLinkState(robot, i, computeForwardKinematics=1, physicsClientId=cid)
+            frames[info[12].decode()] = np.array(state[4])
+            aabb[info[12].decode()] = p.getAABB(robot, i, physicsClientId=cid)
+        base = np.array(p.getBasePositionAndOrientation(robot, physicsClientId=cid)[0])
+        inertial = np.array(p.getDynamicsInfo(robot, -1, physicsClientId=cid)[3])
+        torso = base - inertial
+        return {k: v - torso for k, v in frames.items()}, aabb, torso
+    finally:
+        p.disconnect(cid)
+
+
+def test_leg_chain_lengths_within_1mm():
+    frames, aabb, torso = _zero_pose_frames()
+    mm = 1e-3
+    for side, s in (("L", 1), ("R", -1)):
+        hip = frames[side + "Pelvis"]
+        assert abs(hip[1] - s * 0.050) < mm and abs(hip[2] + 0.085) < mm and abs(hip[0]) < mm
+        thigh = frames[side + "Tibia"] - frames[side + "Thigh"]
+        assert abs(np.linalg.norm(thigh) - 0.100) < mm and abs(thigh[2] + 0.100) < mm
+        tibia = frames[side + "AnklePitch"] - frames[side + "Tibia"]
+        assert abs(np.linalg.norm(tibia) - 0.1029) < mm and abs(tibia[2] + 0.1029) < mm
+        sole_z = aabb[side + "Foot"][0][2] - torso[2]
+        assert abs((frames[side + "Foot"][2] - sole_z) - 0.04511) < mm
+        lo, hi = aabb[side + "Foot"]
+        assert abs((hi[0] - lo[0]) - 0.160) < 0.002 and abs((hi[1] - lo[1]) - 0.080) < 0.002
+        shoulder = frames[side + "Shoulder"]
+        assert np.allclose(shoulder, [0, s * 0.098, 0.100], atol=mm)
+    assert np.allclose(frames["Neck"], [0, 0, 0.1265], atol=mm)
+
+
+def test_joint_limits_exact():
+    with NaoBody() as body:
+        assert body.joint_names == nao_model.joint_names()
+        for k, name in enumerate(body.joint_names):
+            lower, upper, effort, velocity = nao_model.joint_limits(name)
+            assert (body.lower[k], body.upper[k], body.effort[k], body.max_velocity[k]) == \
+                (lower, upper, effort, velocity), name
+    assert nao_model.joint_limits("RHipRoll")[:2] == (-0.7905, 0.3794)
+    assert nao_model.joint_limits("RElbowRoll")[:2] == (0.0349, 1.5446)
+    # the published velocities are the motors' no-load speeds through their gears
+    for name in ("LHipRoll", "LKneePitch"):
+        assert abs(nao_model.leg_motor_velocity(name) - nao_model.joint_limits(name)[3]) < 1e-3
+
+
+def test_sign_conventions():
+    """Negative HipPitch swings the foot forward (+x), positive KneePitch bends the knee
+    (foot goes back), negative AnklePitch lifts the toes, positive LHipRoll moves the
+    left leg out (+y); measured in the torso frame of the bare model."""
+    cid = p.connect(p.DIRECT)
+    try:
+        robot = p.loadURDF(str(nao_model.default_urdf_path()), physicsClientId=cid)
+        names = [p.getJointInfo(robot, i, physicsClientId=cid)[1].decode()
+                 for i in range(p.getNumJoints(robot, physicsClientId=cid))]
+
+        def foot(posture):
+            for i, n in enumerate(names):
+                p.resetJointState(robot, i, posture.get(n, 0.0), physicsClientId=cid)
+            state = p.getLinkState(robot, names.index("LAnkleRoll"),
+                                   computeForwardKinematics=1, physicsClientId=cid)
+            toe = np.array(p.multiplyTransforms(state[4], state[5], (0.1, 0, -0.045),
+                                                (0, 0, 0, 1))[0])
+            return np.array(state[4]), toe
+        ankle0, toe0 = foot({})
+        assert foot({"LHipPitch": -0.3})[0][0] > ankle0[0] + 0.05
+        assert foot({"LKneePitch": 0.3})[0][0] < ankle0[0] - 0.02
+        assert foot({"LAnklePitch": -0.3})[1][2] > toe0[2] + 0.02
+        assert foot({"LHipRoll": 0.3})[0][1] > ankle0[1] + 0.05
+        assert foot({"RHipRoll": -0.3})[0][1] == ankle0[1]  # the right leg's own joint
+    finally:
+        p.disconnect(cid)
+
+
+# ------------------------------------------------------------------ standing
+def test_stands_10s_in_walking_posture(stand10):
+    assert not stand10["fell"]
+    drift = np.linalg.norm(stand10["com"] - stand10["first"].com, axis=1)
+    assert drift.max() < 0.01
+    weight = stand10["body_mass"] * 9.81
+    assert abs(stand10["fsr"].mean() - weight) < 0.05 * weight
+    assert abs(stand10["fsr"][-100:].mean() - weight) < 0.05 * weight
+    last = stand10["last"]
+    assert last.contact.all()
+    assert np.all(last.fsr >= 0)
+    # an upright robot at rest: accelerometer reads +g, gyro reads ~0
+    assert abs(np.linalg.norm(last.accel) - 9.81) < 0.05
+    assert np.abs(last.gyro).max() < 0.01
+    # the CoM projection lies inside the support polygon of the two soles
+    assert _inside(last.com_projection, last.support_polygon)
+    left, right = stand10["hyp"]
+    assert abs(left - right) < 1e-3
+
+
+def _inside(point, polygon):
+    edges = np.roll(polygon, -1, axis=0) - polygon
+    rel = point - polygon
+    return bool(np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= 0))
+
+
+def test_walking_posture_is_held():
+    with NaoBody() as body:
+        for _ in range(50):
+            body.step()
+        q = body.sensors().q
+        for name, value in WALKING_POSTURE.items():
+            assert abs(q[body.index(name)] - value) < 0.02, name
+
+
+def _slope_run(slope, friction, seconds=2.0):
+    with NaoBody(slope_deg=slope, friction=friction, allow_slip=True) as body:
+        c0 = body.com()
+        for _ in range(int(seconds / body.control_dt)):
+            body.step()
+        return body.com() - c0, body.fell()
+
+
+def test_slope_10deg_stands_with_friction_slides_without():
+    held, fell = _slope_run(10.0, 1.0)
+    assert not fell and np.linalg.norm(held) < 0.005
+    slid, _ = _slope_run(10.0, 0.1)
+    # a block would slide with a = g (sin 10 deg - 0.1 cos 10 deg) = 0.74 m/s^2: ~1.5 m in 2 s
+    assert slid[0] < -0.5
+    held, fell = _slope_run(-10.0, 1.0, seconds=1.0)
+    assert not fell and np.linalg.norm(held) < 0.005
+
+
+def test_push_moves_com_in_push_direction():
+    def response(direction):
+        with NaoBody() as body:
+            for _ in range(20):
+                body.step()
+            c0 = body.com()
+            body.add_push(10.0, 0.1, body.time + 0.05, direction_deg=direction)
+            peak = np.zeros(3)
+            for _ in range(30):
+                body.step()
+                d = body.com() - c0
+                if np.linalg.norm(d[:2]) > np.linalg.norm(peak[:2]):
+                    peak = d
+            return peak
+    behind, front, left = response(0.0), response(180.0), response(90.0)
+    assert behind[0] > 1e-4 and abs(behind[1]) < 0.3 * behind[0]
+    assert front[0] < -1e-4
+    assert left[1] > 1e-4 and abs(left[0]) < left[1]
+
+
+def test_ball_hits_the_torso():
+    with NaoBody() as body:
+        body.throw_ball(0.5, 3.0, 0.05, direction_deg=180.0)  # thrown from the front
+        c0 = body.com()
+        hit = False
+        for _ in range(40):
+            body.step()
+            if body.ball_ids and p.getContactPoints(body.ball_ids[0], body.robot_id,
+                                                    physicsClientId=body.client):
+                hit = True
+        assert hit
+        assert (body.com() - c0)[0] < 0  # pushed backwards
+
+
+def test_bit_identical_repeat():
+    def run():
+        with NaoBody() as body:
+            out = []
+            body.add_push(5.0, 0.05, 0.1, direction_deg=45.0)
+            for k in range(60):
+                body.set_targets({"LHipRoll": 0.05 * math.sin(k / 10), "HeadYaw": 0.01 * k})
+                body.step()
+                s = body.sensors()
+                out.append(np.concatenate([s.q, s.dq, s.fsr.ravel(), s.com, s.accel]))
+            return np.array(out)
+    a, b = run(), run()
+    assert np.array_equal(a, b)
+
+
+# ----------------------------------------------------------------- bad input
+def test_unknown_joint_is_a_clear_error():
+    with NaoBody() as body:
+        with pytest.raises(InputError, match="unknown joint 'LKnee'"):
+            body.index("LKnee")
+        with pytest.raises(InputError, match="unknown joint"):
+            body.set_targets({"LKnee": 0.3})
+    with pytest.raises(InputError, match="unknown joint"):
+        NaoBody(posture={"Knee": 0.1})
+
+
+def test_target_outside_limits_is_clipped_and_reported_once():
+    with NaoBody() as body:
+        with warnings.catch_warnings(record=True) as caught:
+            warnings.simplefilter("always")
+            body.set_targets({"LKneePitch": 3.0})
+            body.set_targets((["LKneePitch"], [2.5]))
+        clipped = [w for w in caught if issubclass(w.category, TargetClipped)]
+        assert len(clipped) == 1 and "LKneePitch" in str(clipped[0].message)
+        assert body.targets[body.index("LKneePitch")] == nao_model.joint_limits("LKneePitch")[1]
+        body.set_targets({"RHipYawPitch": -0.2})
+        t = body.targets
+        assert t[body.index("LHipYawPitch")] == t[body.index("RHipYawPitch")] == -0.2
+
+
+def test_too_steep_slope_and_bad_numbers():
+    with pytest.raises(InputError, match=r"atan\(0.3\)"):
+        NaoBody(slope_deg=20.0, friction=0.3)
+    with pytest.raises(InputError, match="60 deg"):
+        NaoBody(slope_deg=70.0, friction=5.0)
+    with pytest.raises(InputError, match="whole multiple"):
+        NaoBody(control_dt=0.01, physics_dt=0.003)
+    with pytest.raises(InputError, match="friction"):
+        NaoBody(friction=0.0)
+
+
+def test_bad_urdf_path(tmp_path):
+    with pytest.raises(InputError, match="not found"):
+        NaoBody(urdf=tmp_path / "missing.urdf")
+    broken = tmp_path / "broken.urdf"
+    broken.write_text("<robot name='x'><link name='a'>", encoding="utf-8")
+    with pytest.raises(InputError, match="cannot load"):
+        NaoBody(urdf=broken)
+
+
+def test_convex_hull():
+    hull = convex_hull([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]])
+    assert len(hull) == 4 and not any(np.allclose(v, [0.5, 0.5]) for v in hull)
+
+
+def test_stand_command_writes_summary(tmp_path):
+    from mlmp_brian.cli import main
+    assert main(["stand", "--duration", "0.5", "--out", str(tmp_path),
+                 "--push", "10:0.1:0.2:90"]) == 0
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["fell"] is False and summary["com_drift_m"] < 0.01
+    assert abs(summary["mean_vertical_foot_force_n"] / summary["weight_n"] - 1) < 0.05
+    assert (tmp_path / "stand.png").stat().st_size > 1000
+    assert main(["stand", "--out", str(tmp_path), "--push", "10:x"]) == 2
+    assert main(["stand", "--out", str(tmp_path), "--slope", "40", "--friction", "0.2"]) == 2
