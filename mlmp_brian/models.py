@@ -90,18 +90,32 @@ def unit_name(value):
     return repr(get_unit(dims))
 
 
-def check_value(name, value, default, source, key=None):
-    """Parse ``value`` and check it has the dimensions of the model's ``default``."""
+def check_value(name, value, default, source, key=None, bare_is_si=False):
+    """Parse ``value`` and check it has the dimensions of the model's ``default``.
+
+    A bare number for a dimensioned parameter is an error in files (``tau_m = 50``
+    is ambiguous) unless ``bare_is_si`` (the command line, where ``tau_m=0.1`` means
+    0.1 s, as ``--help`` says).
+    """
     q = parse_quantity(value, source, key or name)
-    if isinstance(value, (int, float)) and not isinstance(value, bool):
-        # a bare number means the parameter's SI unit (e.g. seconds)
-        from brian2.units.fundamentalunits import get_unit, get_dimensions
-        q = float(value) * get_unit(get_dimensions(default)) if not same_dimensions(
-            1.0, default) else float(value)
+    if bare_is_si and isinstance(q, float) and not same_dimensions(1.0, default):
+        from brian2.units.fundamentalunits import get_dimensions, get_unit
+        q = q * get_unit(get_dimensions(default))
     if not same_dimensions(q, default):
         raise InputError(f"wrong unit for {name}: got {value!r}, expected a quantity in "
-                         f"{unit_name(default)}", source, key or name)
+                         f"{unit_name(default)} (e.g. '{_example(default)}')", source,
+                         key or name)
     return q
+
+
+def _example(default):
+    u = unit_name(default)
+    return "1.5" if u == "1" else f"{float(default / _base(default)):g} {u}"
+
+
+def _base(default):
+    from brian2.units.fundamentalunits import get_dimensions, get_unit
+    return get_unit(get_dimensions(default))
 
 
 @dataclass

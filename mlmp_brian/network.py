@@ -326,7 +326,7 @@ def apply_overrides(spec, overrides, source="--set"):
                 raise InputError(f"unknown parameter {name!r} of {pop} (known: "
                                  f"{', '.join(model.parameters)})", source, key)
             spec.parameters.setdefault(pop, {})[name] = check_value(
-                name, value, model.parameters[name], source, key)
+                name, value, model.parameters[name], source, key, bare_is_si=True)
             for j in spec.joints:   # a network-wide value replaces per-joint ones
                 j.parameters.get(pop, {}).pop(name, None)
         elif len(parts) == 3 and parts[1] in POPULATIONS:
@@ -336,7 +336,7 @@ def apply_overrides(spec, overrides, source="--set"):
             if name not in model.parameters:
                 raise InputError(f"unknown parameter {name!r} of {pop}", source, key)
             j.parameters.setdefault(pop, {})[name] = check_value(
-                name, value, model.parameters[name], source, key)
+                name, value, model.parameters[name], source, key, bare_is_si=True)
         elif len(parts) == 2 and parts[1] in ("M", "posture"):
             j = spec.joint(parts[0])
             setattr(j, parts[1], float(parse_number(value, source, key)))
