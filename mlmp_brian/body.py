@@ -14,13 +14,17 @@ control tick at a time::
 Time
 ----
 The control tick (``control_dt``, 10 ms by default like NAO's 100 Hz joint loop)
-is a whole number of physics steps.  The physics step is 1 ms by default: with
-2 ms the lightest links (elbow 65 g, forearm 78 g, with moments of inertia of
-a few 1e-5 kg m^2) driven by stiff position servos and the four corner
-contacts of each 5 kg-loaded sole give visibly springier contacts (the sole
-bounces and sinks more between solver passes), whereas 1 ms keeps the sole's
-penetration and the FSR readings steady while still running many times faster
-than real time (see ``benchmarks/bench_physics.py``).
+is a whole number of physics steps.  The physics step is 1 ms by default.
+Why not 2 ms: walking means foot strikes and ball impacts, and the lightest
+links (elbow 65 g, forearm 78 g, moments of inertia of a few 1e-5 kg m^2) sit
+behind position servos with a 10 ms time constant; at 1 ms a servo's response
+spans ten solver steps and an impact is resolved over more contact solves,
+at the cost of speed.  Measured while standing (flat ground, 10 N push for
+0.1 s, then 2 s): 1 ms and 2 ms are equally steady (FSR fluctuations below
+1 mN, FSR sum within 0.2 % of the weight at 1 ms), and 2 ms runs about 1.7
+times faster, so ``physics_dt=0.002`` is a supported choice for long batches.
+Each sole has friction anchors: without them the four corner contacts of a
+standing sole creep (about 8 mrad/s of yaw at 1 ms).
 
 Motors
 ------
