@@ -1,0 +1,51 @@
+"""``mlmp network``: check, describe and draw network files."""
+import argparse
+
+_EPILOG = """\
+examples:
+  mlmp network list
+  mlmp network check networks/one_joint.toml
+  mlmp network draw one_joint --out one_joint.png
+A NAME without a path is a shipped network (see 'mlmp network list').
+"""
+
+
+def register(sub):
+    p = sub.add_parser("network", help="check, describe or draw a network file",
+                       description="Validate a network file, describe it, or draw it as a "
+                                   "circuit diagram.", epilog=_EPILOG,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("action", choices=("list", "check", "draw"),
+                   help="list shipped networks, check (validate and describe) or draw a file")
+    p.add_argument("network", nargs="?", default="one_joint", help="file or shipped name")
+    p.add_argument("--out", default=None, help="image to write with 'draw' (.png or .svg)")
+    p.add_argument("--build", action="store_true",
+                   help="with 'check': also build the Brian2 objects")
+    p.set_defaults(func=run)
+
+
+def run(args):
+    from mlmp_brian.resources import networks_dir
+    if args.action == "list":
+        for f in sorted(networks_dir().glob("*.toml")):
+            print(f.stem)
+        return 0
+    from mlmp_brian.network import load_network
+    spec = load_network(args.network)
+    if args.action == "check":
+        from mlmp_brian.diagram import describe
+        print(describe(spec))
+        if args.build:
+            from mlmp_brian import engine
+            from brian2 import Network
+            from mlmp_brian.network import build
+            engine.configure()
+            cpg = build(spec)
+            Network(*cpg.objects)  # owned by a network: Brian2 does not warn of unused objects
+            print("built: " + ", ".join(f"{k} {len(g)}" for k, g in cpg.groups.items()))
+        return 0
+    from mlmp_brian.diagram import draw
+    out = args.out or f"{spec.name}.png"
+    draw(spec, out)
+    print(out)
+    return 0
