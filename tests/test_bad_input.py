@@ -1,0 +1,117 @@
+"""Bad input: one clear message naming the file and the key or line, exit status 2."""
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from mlmp_brian.resources import networks_dir
+
+ONE_JOINT = (networks_dir() / "one_joint.toml").read_text()
+
+
+def mlmp(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "mlmp_brian", *args], capture_output=True,
+                          text=True, cwd=cwd, timeout=300)
+
+
+def write_network(tmp_path, text, name="net.toml"):
+    p = tmp_path / name
+    p.write_text(text)
+    return p
+
+
+def check_error(res, *needles):
+    assert res.returncode == 2, (res.returncode, res.stdout, res.stderr)
+    err = res.stderr.strip().splitlines()
+    assert len(err) == 1, res.stderr          # one message, not a traceback
+    for n in needles:
+        assert n in err[0], (n, err[0])
+    return err[0]
+
+
+def test_unknown_key_in_network_file(tmp_path):
+    p = write_network(tmp_path, ONE_JOINT.replace("M = 5 ", "M = 5\ngain = 3 "))
+    check_error(mlmp("network", "check", str(p)), str(p), "joints.joint.gain", "unknown key")
+
+
+def test_unknown_top_level_section(tmp_path):
+    p = write_network(tmp_path, ONE_JOINT + "\n[extras]\nx = 1\n")
+    check_error(mlmp("network", "check", str(p)), str(p), "extras")
+
+
+def test_parameter_with_wrong_unit(tmp_path):
+    p = write_network(tmp_path, ONE_JOINT.replace('tau_m = "0.1 second"', 'tau_m = "0.1 mV"'))
+    check_error(mlmp("network", "check", str(p)), str(p), "parameters.RG.tau_m", "second")
+
+
+def test_parameter_without_unit_in_file_is_ambiguous(tmp_path):
+    p = write_network(tmp_path, ONE_JOINT.replace('tau_m = "0.1 second"', "tau_m = 50"))
+    check_error(mlmp("network", "check", str(p)), "parameters.RG.tau_m", "wrong unit")
+
+
+def test_unknown_parameter(tmp_path):
+    p = write_network(tmp_path, ONE_JOINT.replace("sigma_f = 1.5", "sigma_ff = 1.5"))
+    check_error(mlmp("network", "check", str(p)), "parameters.RG.sigma_ff", "unknown parameter")
+
+
+def test_equation_that_does_not_parse(tmp_path):
+    eqs = (networks_dir() / "equations" / "rowat_selverston.eqs").read_text()
+    broken = eqs.replace("dq/dt = (-q + q_inf) / tau_s : 1", "dq/dt = (-q + q_inf / tau_s : 1")
+    assert broken != eqs
+    (tmp_path / "broken.eqs").write_text(broken)
+    p = write_network(tmp_path, ONE_JOINT.replace('RG = "rowat_selverston"', 'RG = "broken.eqs"'))
+    msg = check_error(mlmp("network", "check", str(p)), "broken.eqs", "do not parse")
+    lineno = broken.splitlines().index(
+        next(l for l in broken.splitlines() if l.startswith("dq/dt"))) + 1
+    assert f"line {lineno}" in msg
+
+
+def test_equation_with_undeclared_name(tmp_path):
+    eqs = (networks_dir() / "equations" / "rowat_selverston.eqs").read_text()
+    (tmp_path / "undeclared.eqs").write_text(eqs.replace("/ tau_s : 1", "/ tau_slow : 1"))
+    p = write_network(tmp_path, ONE_JOINT.replace('RG = "rowat_selverston"',
+                                                  'RG = "undeclared.eqs"'))
+    check_error(mlmp("network", "check", str(p), "--build"), "undeclared.eqs", "tau_slow")
+
+
+def test_missing_equation_file(tmp_path):
+    p = write_network(tmp_path, ONE_JOINT.replace('RG = "rowat_selverston"', 'RG = "nowhere.eqs"'))
+    check_error(mlmp("network", "check", str(p)), str(p), "populations.RG", "nowhere.eqs",
+                "not found")
+
+
+def test_malformed_toml(tmp_path):
+    p = write_network(tmp_path, ONE_JOINT.replace("[joints.joint]", "[joints.joint"))
+    check_error(mlmp("network", "check", str(p)), str(p), "not valid TOML")
+
+
+def test_cell_unknown_parameter_and_wrong_unit():
+    check_error(mlmp("cell", "--param", "sigma_x=1", "--duration", "1"), "sigma_x",
+                "unknown parameter")
+    check_error(mlmp("cell", "--param", "tau_m=5 mV", "--duration", "1"), "tau_m", "second")
+    check_error(mlmp("cell", "--pulse", "1:0.5:1", "--duration", "1"), "--pulse")
+
+
+def test_every_command_has_help():
+    res = mlmp("--help")
+    assert res.returncode == 0
+    for cmd in ("cell", "network"):
+        assert cmd in res.stdout
+        sub = mlmp(cmd, "--help")
+        assert sub.returncode == 0 and "usage" in sub.stdout
+
+
+def test_cell_writes_trace_and_summary(tmp_path):
+    import json
+    out = tmp_path / "trace.csv"
+    res = mlmp("cell", "--param", "sigma_s=4.6", "--param", "sigma_f=1.5", "--param",
+               "tau_m=0.1", "--pulse", "1.0:1.08:1.0", "--duration", "30", "--out", str(out))
+    assert res.returncode == 0, res.stderr
+    summary = json.loads(res.stdout.strip().splitlines()[-1])
+    assert set(summary) >= {"period_s", "amplitude", "final_V", "final_q"}
+    assert 0.5 < summary["period_s"] < 5 and summary["amplitude"] > 1
+    header = out.read_text().splitlines()[0]
+    assert header == "t,V,q"
+    assert len(out.read_text().splitlines()) == 30001
+    assert json.loads(Path(str(out) + ".json").read_text())["versions"]["brian2"].startswith("2.9")
