@@ -271,6 +271,11 @@ def load_model(spec, relative_to=None, referenced_from=None):
         bad = _first_bad_line(eq_lines, eq_lineno)
         raise InputError(f"equations do not parse: {str(exc).splitlines()[0] if str(exc) else exc!r}",
                          path, bad or "[equations]") from None
+    undefined = sorted(set(eqs.identifiers) - set(params) - _builtin_names())
+    if undefined:
+        raise InputError(f"{', '.join(undefined)} used in the equations but declared neither "
+                         "as a variable nor in [parameters]", path,
+                         _line_using(eq_lines, eq_lineno, undefined[0]))
     clash = set(eqs.names) & set(params)
     if clash:
         raise InputError(f"{', '.join(sorted(clash))} declared both as a variable and as a "
@@ -292,6 +297,26 @@ def load_model(spec, relative_to=None, referenced_from=None):
                          path, "[ports] coupling")
     return NeuronModel(path.stem, path, equations, params, output, state, coupling=coupling,
                        comments=comments)
+
+
+#: names the builder and the driver declare for every group, besides a model's own
+DRIVER_NAMES = frozenset({"side", "stim_channel"})
+
+
+def _builtin_names():
+    global _UNITS
+    from brian2.core.functions import DEFAULT_CONSTANTS, DEFAULT_FUNCTIONS
+    if _UNITS is None:
+        _UNITS = _units_namespace()
+    return (set(DEFAULT_FUNCTIONS) | set(DEFAULT_CONSTANTS) | set(_UNITS) | DRIVER_NAMES
+            | {"t", "dt", "i", "N", "xi", "t_in_timesteps"})
+
+
+def _line_using(lines, numbers, name):
+    for raw, lineno in zip(lines, numbers):
+        if re.search(rf"\b{re.escape(name)}\b", raw.partition("#")[0]):
+            return f"line {lineno}"
+    return "[equations]"
 
 
 def _first_bad_line(lines, numbers):
