@@ -59,7 +59,7 @@ _TOP_KEYS = {"sweep", "base", "vary", "plot"}
 _SWEEP_KEYS = {"name", "description", "task", "repeats", "seed", "seeds", "metrics",
                "isolation", "timeout_s"}
 _VARY_KEYS = {"grid", "list", "random"}
-_PLOT_KEYS = {"kind", "x", "y", "metric", "group", "title"}
+_PLOT_KEYS = {"kind", "x", "y", "metric", "group", "title", "where"}
 _RESULT = "result.json"
 _NAME_OK = re.compile(r"[^A-Za-z0-9._=+-]")
 
@@ -366,7 +366,12 @@ def load_sweep(path, check=True):
         if p["metric"] not in [m.name for m in metrics]:
             raise InputError(f"{p['metric']!r} is not one of the metrics", src,
                              f"{where}.metric")
-        plots.append(dict(p, group=list(group)))
+        where_ = p.get("where", {})
+        _unknown(where_, set(axes), src, f"{where}.where.")
+        for k, v in where_.items():
+            if v not in axes[k]:
+                raise InputError(f"{k} never takes the value {v!r}", src, f"{where}.where.{k}")
+        plots.append(dict(p, group=list(group), where=dict(where_)))
 
     sweep = Sweep(path, str(head.get("name", path.stem)), str(head.get("description", "")),
                   task.name, base, axes, runs, metrics, isolation, float(timeout), plots, text)
@@ -774,13 +779,16 @@ def plot_results(sweep, df, out):
     ok = df[df["status"] == "done"]
     for n, p in enumerate(sweep.plots or _default_plots(sweep)):
         metric = p["metric"]
-        if ok.empty or not np.issubdtype(np.asarray(ok[metric]).dtype, np.number):
+        sel = ok
+        for k, v in p.get("where", {}).items():
+            sel = sel[sel[k] == v]
+        if sel.empty or not np.issubdtype(np.asarray(sel[metric]).dtype, np.number):
             continue
         fig, ax = plt.subplots(figsize=(6, 4.5))
         if p["kind"] == "heatmap":
             xs, ys = sweep.axes[p["x"]], sweep.axes[p["y"]]
             grid = np.full((len(ys), len(xs)), np.nan)
-            means = ok.groupby([p["y"], p["x"]])[metric].mean()
+            means = sel.groupby([p["y"], p["x"]])[metric].mean()
             for (yv, xv), v in means.items():
                 grid[ys.index(yv), xs.index(xv)] = v
             cmap = matplotlib.colormaps["viridis"].copy()
@@ -793,13 +801,15 @@ def plot_results(sweep, df, out):
             ax.set_yticks(range(0, len(ys), step_y), [_fmt(v) for v in ys[::step_y]])
             ax.set_ylabel(p["y"])
             fig.colorbar(im, ax=ax, label=f"{metric} (mean over seeds; grey: none)")
-            fname = f"heatmap_{metric}_{p['x']}_{p['y']}.png"
+            fname = f"heatmap_{metric}_{p['x']}_{p['y']}"
+            fname += "".join(f"_{k}={_fmt(v)}" for k, v in p.get("where", {}).items()) + ".png"
         else:
             groups = p["group"] or [k for k, v in sweep.axes.items()
                                     if k != p["x"] and len(v) > 1]
             xs = sweep.axes[p["x"]]
             pos, labels = _positions(xs)
-            for key, sub in (ok.groupby(groups) if groups else [((), ok)]):
+            groups = [g for g in groups if g not in p.get("where", {})]
+            for key, sub in (sel.groupby(groups) if groups else [((), sel)]):
                 key = key if isinstance(key, tuple) else (key,)
                 stats = sub.groupby(p["x"])[metric].agg(["mean", "std", "count"])
                 xi = [pos[xs.index(v)] for v in stats.index]
@@ -815,8 +825,8 @@ def plot_results(sweep, df, out):
             ax.set_ylabel(f"{metric} (mean ± sd over seeds)")
             if groups:
                 ax.legend(fontsize=7)
-            fname = f"curve_{metric}_{p['x']}" + (f"_by_{'_'.join(groups)}" if groups else "") \
-                + ".png"
+            fname = f"curve_{metric}_{p['x']}" + (f"_by_{'_'.join(groups)}" if groups else "")
+            fname += "".join(f"_{k}={_fmt(v)}" for k, v in p.get("where", {}).items()) + ".png"
         ax.set_xlabel(p["x"])
         ax.set_title(p.get("title") or f"{sweep.name}: {metric}")
         fig.tight_layout()

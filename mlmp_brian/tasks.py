@@ -181,9 +181,14 @@ class WalkTask:
     """
 
     name = "walk"
-    base_keys = {"scenario", "duration", "set", "push", "slope"}
+    base_keys = {"scenario", "duration", "set", "push", "slope", "reflex", "phase_resetting",
+                 "slope_modulation"}
+    #: switches of the loop: name -> (flag when true, flag when false) of ``mlmp walk``
+    switches = {"reflex": ("--reflex", "--no-reflex"),
+                "phase_resetting": ("--phase-resetting", "--no-phase-resetting"),
+                "slope_modulation": ("--slope-modulation", "--no-slope-modulation")}
     option_keys = {"scenario", "slope", "duration", "push.force", "push.duration",
-                   "push.time", "push.direction"}
+                   "push.time", "push.direction"} | set(switches)
     isolation = "process"
 
     def _network_for(self, scenario):
@@ -215,6 +220,9 @@ class WalkTask:
         if "duration" in base:
             _number(base["duration"], source, "base.duration")
         _number(base.get("slope", 0.0), source, "base.slope", positive=False)
+        for key in self.switches:
+            if key in base and not isinstance(base[key], bool):
+                raise InputError("expected true or false", source, f"base.{key}")
         fixed = base.get("set", {})
         if not isinstance(fixed, dict):
             raise InputError("expected a table of --set KEY = VALUE", source, "base.set")
@@ -237,7 +245,12 @@ class WalkTask:
         pushed = [k for k in values if k.startswith("push.")]
         for key, vals in values.items():
             if key in self.option_keys:
-                if key != "scenario":
+                if key in self.switches:
+                    for v in vals:
+                        if not isinstance(v, bool):
+                            raise InputError(f"expected true or false, got {v!r}", source,
+                                             f"vary.{key}")
+                elif key != "scenario":
                     for v in vals:
                         _number(v, source, f"vary.{key}", positive=key in ("duration",
                                                                             "push.duration"))
@@ -270,6 +283,10 @@ class WalkTask:
         for key, value in dict(base.get("set", {}), **{k: v for k, v in params.items()
                                                          if k not in self.option_keys}).items():
             cmd += ["--set", f"{key}={value}"]
+        for key, (on, off) in self.switches.items():
+            value = params.get(key, base.get(key))
+            if value is not None:
+                cmd.append(on if value else off)
         for p in base.get("push", []):
             cmd += ["--push", str(p)]
         if "push.force" in params:
