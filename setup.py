@@ -35,7 +35,7 @@ setup(
         "mlmp_brian.robot": "robot",
     },
     package_data={
-        "mlmp_brian.networks": ["*.toml", "equations/*.eqs", "sweeps/*.toml"],
+        "mlmp_brian.networks": ["*.toml", "equations/*.eqs", "tables/*.toml", "sweeps/*.toml"],
         "mlmp_brian.robot": ["*.urdf", "*.json", "assets/*"],
     },
     install_requires=[
