@@ -1,0 +1,29 @@
+"""The installed package carries every data file of the checkout, under mlmp_brian."""
+from pathlib import Path
+
+import pytest
+
+import mlmp_brian
+from mlmp_brian.resources import networks_dir, robot_dir
+
+CHECKOUT = Path(__file__).resolve().parent.parent
+
+
+def data_files(root, patterns=("*.toml", "*.eqs", "*.urdf", "*.json")):
+    return sorted(str(p.relative_to(root)) for pat in patterns for p in root.rglob(pat)
+                  if "__pycache__" not in p.parts)
+
+
+@pytest.mark.skipif(not (CHECKOUT / "setup.py").is_file(), reason="needs the source checkout")
+@pytest.mark.parametrize("name,installed", [("networks", networks_dir), ("robot", robot_dir)])
+def test_installed_data_matches_checkout(name, installed):
+    expected = data_files(CHECKOUT / name)
+    assert expected, f"no data files found in {CHECKOUT / name}"
+    assert data_files(installed()) == expected
+
+
+def test_subpackages_importable_under_mlmp_brian():
+    import mlmp_brian.analysis
+    import mlmp_brian.figures
+    assert Path(mlmp_brian.analysis.__file__).parent.name in ("analysis",)
+    assert mlmp_brian.__version__
