@@ -78,7 +78,8 @@ def attach_stimulus(group, pulses, duration, dt, channels=None, name="stimulus")
                                when="start", name=f"{group.name}_drive")
 
 
-def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None):
+def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None,
+                channels=None):
     """Simulate a built CPG open-loop.
 
     Parameters
@@ -91,6 +92,8 @@ def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None
         Variables to record for every neuron (``("RG", "V")``, ``("JOINT", "angle")``).
     record_dt : float, optional
         Sampling step of the recordings in seconds (default: the RG step).
+    channels : array of int, optional
+        Stimulus channel of every RG neuron (default: E cells 0, F cells 1).
 
     Returns
     -------
@@ -102,7 +105,7 @@ def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None
     dt = float(cpg.spec.dt / second)
     rg = cpg.groups["RG"]
     joint = cpg.groups["JOINT"]
-    ops = [attach_stimulus(rg, list(pulses), duration, dt)]
+    ops = [attach_stimulus(rg, list(pulses), duration, dt, channels=channels)]
     ops.append(joint.run_regularly(
         "energy += (angle - angle_prev)**2 / dt\nangle_prev = angle",
         dt=joint.clock.dt, when="end", name=f"{joint.name}_energy"))
