@@ -1,0 +1,529 @@
+"""The closed loop: the MLMP-CPG (Brian2) drives the NAO body (PyBullet).
+
+One Brian2 ``network_operation`` on the control clock couples the two, moving
+raw arrays both ways at every tick:
+
+1. read ``JOINT.I_mn`` (eq. 15, ``sign M (MN_E - MN_F)``), add the posture and
+   send the angles to the NAO joints the network file maps them to (the two
+   HipYawPitch joints are not driven and stay at the posture's 0);
+2. step the body one control tick;
+3. write every sensory neuron's input ``SN.phi`` from the body's sensors (joint
+   angles, foot force sensors, torso inclination);
+4. phase resetting (paper Sect. 4.3) and motor-program switching (Sect. 5.3) by
+   writing the RG cells' injected current ``i_drive`` and their ``sigma``;
+5. record the tick and check for NaN or an exploding body.
+
+The whole run is one ``Network.run()``: the RG layer integrates on its own 1 ms
+RK4 clock, the static layers (PF, MN, SN, JOINT) and the coupling on the control
+clock.
+"""
+import fnmatch
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from mlmp_brian.errors import InputError, SimulationFailed
+
+#: body signals a sensory neuron may read (besides joint angles), with units
+BODY_SIGNALS = {
+    "force_rear": "N, the two rear FSRs of a foot (':left' or ':right')",
+    "force_front": "N, the two front FSRs of a foot",
+    "force": "N, the four FSRs of a foot",
+    "contact": "1 if the foot touches the ground",
+    "torso_pitch": "rad, torso inclination in the sagittal plane (positive forward)",
+    "torso_roll": "rad, torso inclination in the frontal plane (positive to the right)",
+    "accel_x": "m/s^2, forward specific force in the torso frame",
+    "accel_y": "m/s^2, leftward specific force in the torso frame",
+}
+#: the body counts as exploded beyond these values
+MAX_SPEED = 50.0        # m/s of the torso
+MAX_DISTANCE = 100.0    # m from the start
+#: a landing needs the foot off the ground for at least this long before (s)
+MIN_SWING = 0.05
+
+
+@dataclass
+class ScheduleEntry:
+    """At ``time`` (s), set ``key`` (``POP.param`` or ``JOINT.POP.param``, JOINT may
+    be a glob such as ``*AnklePitch``) to ``value``."""
+
+    time: float
+    key: str
+    value: float
+
+
+@dataclass
+class LoopConfig:
+    """What a closed-loop run does (all times in seconds, forces in newtons)."""
+
+    duration: float = 20.0
+    slope_deg: float = 0.0
+    friction: float = 1.0
+    control_dt: float = 0.01
+    physics_dt: float = 0.001
+    phase_resetting: bool = True
+    reflex: bool = True                 # the accelerometer-triggered recovery program
+    pushes: list = field(default_factory=list)      # (N, duration, start, direction)
+    schedule: list = field(default_factory=list)    # ScheduleEntry
+    seed: int = 0
+    stop_after_fall: float = 1.0        # keep simulating this long after a fall
+    video_every: int = 0                # capture a frame every N ticks (0: no video)
+    inject_nan_at: float = None         # testing: put a NaN into the RG layer at this time
+
+
+def parse_schedule(text):
+    """``TIME:KEY=VALUE`` -> :class:`ScheduleEntry`."""
+    try:
+        t, rest = text.split(":", 1)
+        key, value = rest.split("=", 1)
+        entry = ScheduleEntry(float(t), key.strip(), float(value))
+    except ValueError:
+        raise InputError(f"expected TIME:KEY=VALUE (e.g. 10:*AnklePitch.PF.theta_MLR=0.15), "
+                         f"got {text!r}", key="--at") from None
+    if not (math.isfinite(entry.time) and entry.time >= 0 and math.isfinite(entry.value)):
+        raise InputError(f"schedule time must be >= 0 and values finite, got {text!r}",
+                         key="--at")
+    return entry
+
+
+def expand_key(spec, key, source="--set"):
+    """Expand a key whose joint part is a glob into one key per matching joint."""
+    parts = key.split(".")
+    if len(parts) == 3 or (len(parts) == 2 and parts[1] in ("M", "posture")):
+        if any(ch in parts[0] for ch in "*?["):
+            names = fnmatch.filter(spec.joint_names, parts[0])
+            if not names:
+                raise InputError(f"no joint matches {parts[0]!r}; joints: "
+                                 f"{', '.join(spec.joint_names)}", source, key)
+            return [".".join([n] + parts[1:]) for n in names]
+    return [key]
+
+
+def _check_keys(table, allowed, where, src):
+    bad = sorted(set(table) - set(allowed))
+    if bad:
+        raise InputError(f"unknown key {bad[0]!r}; expected one of {', '.join(sorted(allowed))}",
+                         src, f"{where}.{bad[0]}")
+
+
+def _number(table, key, where, src, default=None):
+    value = table.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
+        raise InputError(f"expected a number, got {value!r}", src, f"{where}.{key}")
+    return float(value)
+
+
+def read_reset(spec):
+    """The ``[reset]`` table of a network file: pulse amplitude, duration, polarities."""
+    raw = spec.raw.get("reset", {})
+    src = spec.path
+    if not isinstance(raw, dict):
+        raise InputError("expected a table", src, "reset")
+    _check_keys(raw, {"amplitude", "duration", "start", "min_interval", "landing_left"},
+                "reset", src)
+    pol = raw.get("landing_left", {})
+    if not isinstance(pol, dict):
+        raise InputError("expected a table JOINT = +1|-1", src, "reset.landing_left")
+    polarity = np.zeros(len(spec.joints))
+    for name, v in pol.items():
+        if name not in spec.joint_names:
+            raise InputError(f"unknown joint {name!r}", src, f"reset.landing_left.{name}")
+        if v not in (-1, 0, 1):
+            raise InputError("expected -1, 0 or +1", src, f"reset.landing_left.{name}")
+        polarity[spec.joint_names.index(name)] = v
+    return {"amplitude": _number(raw, "amplitude", "reset", src, 2.0),
+            "duration": _number(raw, "duration", "reset", src, 0.03),
+            "start": _number(raw, "start", "reset", src, 0.1),
+            "min_interval": _number(raw, "min_interval", "reset", src, 0.25),
+            "polarity": polarity}
+
+
+def read_program(spec, name):
+    """A motor program of the ``[programs]`` table (Sect. 5.3)."""
+    src = spec.path
+    programs = spec.raw.get("programs", {})
+    if name not in programs:
+        raise InputError(f"the network has no motor program {name!r} ([programs.{name}])", src,
+                         "programs")
+    raw = programs[name]
+    where = f"programs.{name}"
+    _check_keys(raw, {"trigger", "threshold", "pulse", "pulse_duration", "patterns", "joints"},
+                where, src)
+    trigger = raw.get("trigger", "accel_x")
+    if trigger not in ("accel_x", "accel_y"):
+        raise InputError("expected 'accel_x' or 'accel_y'", src, f"{where}.trigger")
+    patterns = {}
+    for pname, pd in raw.get("patterns", {}).items():
+        _check_keys(pd, {"sigma_f", "sigma_s", "factor"}, f"{where}.patterns.{pname}", src)
+        patterns[pname] = {k: _number(pd, k, f"{where}.patterns.{pname}", src, 1.0)
+                           for k in ("sigma_f", "sigma_s", "factor")}
+    joints = {}
+    for jname, jd in raw.get("joints", {}).items():
+        w = f"{where}.joints.{jname}"
+        if jname not in spec.joint_names:
+            raise InputError(f"unknown joint {jname!r}", src, w)
+        _check_keys(jd, {"pattern", "direction"}, w, src)
+        if jd.get("pattern") not in patterns:
+            raise InputError(f"unknown pattern {jd.get('pattern')!r}; declared: "
+                             f"{', '.join(patterns)}", src, f"{w}.pattern")
+        if jd.get("direction") not in (-1, 1):
+            raise InputError("expected -1 or +1", src, f"{w}.direction")
+        joints[jname] = (jd["pattern"], int(jd["direction"]))
+    return {"name": name, "trigger": trigger,
+            "threshold": _number(raw, "threshold", where, src, 4.0),
+            "pulse": _number(raw, "pulse", where, src, 2.0),
+            "pulse_duration": _number(raw, "pulse_duration", where, src, 0.05),
+            "patterns": patterns, "joints": joints}
+
+
+def _point_in_polygon(pt, poly):
+    """Whether 2-D ``pt`` lies in the counter-clockwise convex polygon ``poly``."""
+    if len(poly) < 3:
+        return False
+    a = poly
+    b = np.roll(poly, -1, axis=0)
+    cross = (b[:, 0] - a[:, 0]) * (pt[1] - a[:, 1]) - (b[:, 1] - a[:, 1]) * (pt[0] - a[:, 0])
+    return bool(np.all(cross >= -1e-9))
+
+
+class ClosedLoop:
+    """A built closed loop: CPG, body, coupling operation and recorder.
+
+    Parameters
+    ----------
+    spec : NetworkSpec
+        The validated network (with ``--set`` overrides applied).
+    config : LoopConfig
+    recorder : Recorder, optional
+        Where every tick goes; default a new :class:`~mlmp_brian.recording.Recorder`.
+    """
+
+    def __init__(self, spec, config, recorder=None, camera=None):
+        from mlmp_brian import engine
+        from mlmp_brian.body import NaoBody
+        from mlmp_brian.network import build
+
+        engine.configure()
+        from brian2 import second
+        self.spec, self.config = spec, config
+        cdt = config.control_dt
+        if abs(round(cdt / float(spec.dt / second)) * float(spec.dt / second) - cdt) > 1e-9:
+            raise InputError(f"control tick {cdt} s is not a multiple of the RG step "
+                             f"{spec.dt}", key="control_dt")
+        self.body = NaoBody(slope_deg=config.slope_deg, friction=config.friction,
+                            control_dt=cdt, physics_dt=config.physics_dt)
+        try:
+            for push in config.pushes:
+                self.body.add_push(*push)
+            self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
+            self._prepare(recorder)
+        except BaseException:
+            self.body.close()
+            raise
+        self.camera = camera
+
+    # ------------------------------------------------------------ set-up
+    def _prepare(self, recorder):
+        spec, cpg, body = self.spec, self.cpg, self.body
+        J = len(spec.joints)
+        self.n_joints = J
+        g = cpg.groups
+        raw = {pop: grp.variables for pop, grp in g.items()}
+        self.i_mn = raw["JOINT"]["I_mn"].get_value()
+        self.posture = raw["JOINT"]["posture"].get_value()
+        self.phi = raw["SN"]["phi"].get_value()
+        self.i_drive = raw["RG"]["i_drive"].get_value()
+        self.V = raw["RG"]["V"].get_value()
+        self.rg_q = raw["RG"]["q"].get_value()
+        # CPG joint k -> NAO joints
+        names, src = [], []
+        for k, j in enumerate(spec.joints):
+            nao = j.extra.get("nao", [j.name])
+            if isinstance(nao, str):
+                nao = [nao]
+            for n in nao:
+                body.index(n)      # InputError for an unknown NAO joint
+                if n in names:
+                    raise InputError(f"NAO joint {n} is driven by two CPG joints", spec.path,
+                                     f"joints.{j.name}.nao")
+                if "HipYawPitch" in n:
+                    raise InputError("HipYawPitch is not driven (one motor for both legs; the "
+                                     "paper does not use it)", spec.path, f"joints.{j.name}.nao")
+                names.append(n)
+                src.append(k)
+        self.target_names = names
+        self.target_src = np.array(src, dtype=int)
+        first_nao = {}
+        for n, k in zip(names, src):
+            first_nao.setdefault(spec.joints[k].name, n)
+        # an angle sensor reads the first NAO joint its CPG joint drives
+        self.q_index = {j: body.index(n) for j, n in first_nao.items()}
+        self._sensor_plan = [self._sensor_reader(jj, s) for jj, s in cpg.sensors]
+        # the body's per-foot contact points (phase resetting needs the landing foot's polygon)
+        import pybullet as p
+        self._p = p
+        self._foot_link = []
+        for foot in ("LFoot", "RFoot"):
+            for i in range(p.getNumJoints(body.robot_id, physicsClientId=body.client)):
+                info = p.getJointInfo(body.robot_id, i, physicsClientId=body.client)
+                if info[12].decode() == foot:
+                    self._foot_link.append(i)
+        # phase resetting and initial pulses
+        self.reset = read_reset(spec)
+        pol = self.reset["polarity"]
+        self.reset_pattern = np.repeat(pol, 2) * np.tile([1.0, -1.0], J)
+        self._pulse_until = -1.0
+        self._pulse = np.zeros(2 * J)
+        self._last_reset = [-1e9, -1e9]
+        self._airborne_since = [None, None]
+        self._armed = [False, False]
+        self.reset_times = []
+        # recovery program
+        self.program = None
+        if "recovery" in spec.raw.get("programs", {}):
+            self.program = read_program(spec, "recovery")
+        self.program_switched_at = None
+        # schedule
+        self.schedule = sorted(self.config.schedule, key=lambda e: e.time)
+        for e in self.schedule:
+            for k in expand_key(spec, e.key, "--at"):
+                self._param_target(k)      # validate now, not mid-run
+        self._sched_pos = 0
+        # random initial state (the seed's only role)
+        rng = np.random.default_rng(self.config.seed)
+        self.V[:] = rng.normal(0.0, 1e-3, size=self.V.shape)
+        # start with the authors' anti-phase pulses
+        self._start_pulse(self.reset["start"], self.reset_pattern * self.reset["amplitude"],
+                          self.reset["duration"])
+        from mlmp_brian.recording import Recorder
+        self.recorder = recorder or Recorder(self, self.config.duration)
+        self.tick_count = 0
+        self.failure = None
+        self.fell_at = None
+        self.first = body.sensors()
+        self.last = self.first
+        self._contact_prev = self.first.contact.copy()
+        self._progress = None
+        self._order_summed_updaters()
+
+    def _order_summed_updaters(self):
+        """Let each static layer see the current tick's input (RG -> PF -> MN -> JOINT)."""
+        # summed updaters run in the 'groups' slot before the state updaters (order 0)
+        rank = {"RG": -4, "SN": -4, "PF": -3, "MN": -2}
+        for (sp, tp), syn in self.cpg.synapses.items():
+            for up in syn.summed_updaters.values():
+                up.order = -5 if tp == "RG" else rank.get(sp, -1)
+
+    def _sensor_reader(self, jj, s):
+        sig = s.signal
+        if sig.startswith("angle"):
+            name = sig.split(":")[1] if ":" in sig else self.spec.joints[jj].name
+            return ("q", self.q_index[name])
+        base, _, arg = sig.partition(":")
+        if base not in BODY_SIGNALS:
+            raise InputError(f"unknown body signal {base!r}; known: "
+                             f"{', '.join(BODY_SIGNALS)}", self.spec.path,
+                             f"joints.{self.spec.joints[jj].name}.sensors.{s.name}")
+        foot = None
+        if base.startswith("force") or base == "contact":
+            if arg not in ("left", "right"):
+                raise InputError(f"signal {base} needs ':left' or ':right'", self.spec.path,
+                                 f"joints.{self.spec.joints[jj].name}.sensors.{s.name}")
+            foot = 0 if arg == "left" else 1
+        return (base, foot)
+
+    def _param_target(self, key):
+        """(group variable array, indices) that a schedule key writes."""
+        parts = key.split(".")
+        if len(parts) == 2:
+            pop, name, idx = parts[0], parts[1], None
+        elif len(parts) == 3:
+            jname, pop, name = parts
+            if jname not in self.spec.joint_names:
+                raise InputError(f"unknown joint {jname!r}", "--at", key)
+            k = self.spec.joint_names.index(jname)
+            if pop in ("RG", "PF", "MN"):
+                idx = np.array([2 * k, 2 * k + 1])
+            elif pop == "JOINT":
+                idx = np.array([k])
+            else:
+                idx = np.array([n for n, (jj, _) in enumerate(self.cpg.sensors) if jj == k])
+        else:
+            raise InputError("expected POP.param or JOINT.POP.param", "--at", key)
+        if pop not in self.cpg.groups or name not in self.spec.models[pop].parameters:
+            raise InputError(f"unknown parameter {name!r} of {pop!r}", "--at", key)
+        default = self.spec.models[pop].parameters[name]
+        from mlmp_brian.models import same_dimensions
+        if not same_dimensions(default, 1.0):
+            raise InputError(f"{key}: only dimensionless parameters can be scheduled", "--at",
+                             key)
+        return self.cpg.groups[pop].variables[name].get_value(), idx
+
+    # ------------------------------------------------------------ the tick
+    def _start_pulse(self, start, values, duration):
+        self._pulse_from = start
+        self._pulse_until = start + duration
+        self._pulse = values
+
+    def set_parameter(self, key, value):
+        """Change a descending control (or any dimensionless parameter) now."""
+        for k in expand_key(self.spec, key, "--at"):
+            arr, idx = self._param_target(k)
+            if idx is None:
+                arr[:] = value
+            else:
+                arr[idx] = value
+
+    def switch_program(self, program):
+        """Switch the RG layer to a motor program (paper Sect. 5.3) now."""
+        J = self.n_joints
+        sf = self.cpg.groups["RG"].variables["sigma_f"].get_value()
+        ss = self.cpg.groups["RG"].variables["sigma_s"].get_value()
+        pulse = np.zeros(2 * J)
+        for jname, (pattern, direction) in program["joints"].items():
+            k = self.spec.joint_names.index(jname)
+            pat = program["patterns"][pattern]
+            sf[2 * k:2 * k + 2] = pat["sigma_f"]
+            ss[2 * k:2 * k + 2] = pat["sigma_s"]
+            amp = program["pulse"] * pat["factor"] * direction
+            pulse[2 * k:2 * k + 2] = (amp, -amp)
+        t = self.body.time
+        self._start_pulse(t, pulse, program["pulse_duration"])
+        self.program_switched_at = t
+
+    def _write_sensors(self, s):
+        phi = self.phi
+        q = s.q
+        fsr = s.fsr
+        for n, (kind, arg) in enumerate(self._sensor_plan):
+            if kind == "q":
+                phi[n] = q[arg]
+            elif kind == "force_rear":
+                phi[n] = fsr[arg, 2] + fsr[arg, 3]
+            elif kind == "force_front":
+                phi[n] = fsr[arg, 0] + fsr[arg, 1]
+            elif kind == "force":
+                phi[n] = fsr[arg].sum()
+            elif kind == "contact":
+                phi[n] = float(s.contact[arg])
+            elif kind == "torso_pitch":
+                phi[n] = s.torso_rpy[1]
+            elif kind == "torso_roll":
+                phi[n] = s.torso_rpy[0]
+            elif kind == "accel_x":
+                phi[n] = s.accel[0]
+            elif kind == "accel_y":
+                phi[n] = s.accel[1]
+
+    def _foot_polygon(self, foot):
+        from mlmp_brian.body import convex_hull
+        body, p = self.body, self._p
+        pts = [c[6][:2] for c in p.getContactPoints(body.robot_id, body.ground_id,
+                                                     self._foot_link[foot], -1,
+                                                     physicsClientId=body.client)
+               if c[9] > 0.0]
+        return convex_hull(pts) if len(pts) >= 3 else np.zeros((0, 2))
+
+    def _phase_reset(self, s, t):
+        for foot in (0, 1):
+            c = bool(s.contact[foot])
+            if not c:
+                if self._airborne_since[foot] is None:
+                    self._airborne_since[foot] = t
+                continue
+            if self._airborne_since[foot] is not None:
+                if t - self._airborne_since[foot] >= MIN_SWING:
+                    self._armed[foot] = True
+                self._airborne_since[foot] = None
+            if self._armed[foot] and t - self._last_reset[foot] >= self.reset["min_interval"]:
+                if _point_in_polygon(s.com_projection, self._foot_polygon(foot)):
+                    sign = 1.0 if foot == 0 else -1.0
+                    self._start_pulse(t, sign * self.reset["amplitude"] * self.reset_pattern,
+                                      self.reset["duration"])
+                    self._armed[foot] = False
+                    self._last_reset[foot] = t
+                    self.reset_times.append((t, foot))
+
+    def tick(self):
+        """One control tick (called by Brian2 from the network operation)."""
+        body, cfg = self.body, self.config
+        t = body.time
+        # descending control schedule
+        while self._sched_pos < len(self.schedule) and self.schedule[self._sched_pos].time <= t + 1e-9:
+            e = self.schedule[self._sched_pos]
+            self.set_parameter(e.key, e.value)
+            self._sched_pos += 1
+        if cfg.inject_nan_at is not None and t >= cfg.inject_nan_at:
+            self.V[0] = np.nan
+        # eq. 15 around the posture -> NAO joint targets
+        angles = self.posture + self.i_mn
+        if not (np.all(np.isfinite(angles)) and np.all(np.isfinite(self.V))):
+            self._fail("non-finite values in the network (RG V or joint command)", t)
+            return
+        targets = angles[self.target_src]
+        body.set_targets((self.target_names, targets))
+        body.step()
+        s = body.sensors()
+        t = s.time
+        if not (np.all(np.isfinite(s.q)) and np.all(np.isfinite(s.com))):
+            self._fail("non-finite values in the body state", t)
+            return
+        if np.linalg.norm(s.com[:2] - self.first.com[:2]) > MAX_DISTANCE or \
+                np.linalg.norm(body._v_prev) > MAX_SPEED:
+            self._fail("the body exploded (torso speed or distance out of bounds)", t)
+            return
+        self._write_sensors(s)
+        if cfg.phase_resetting:
+            self._phase_reset(s, t)
+        if cfg.reflex and self.program is not None and self.program_switched_at is None:
+            value = s.accel[0] if self.program["trigger"] == "accel_x" else s.accel[1]
+            if value > self.program["threshold"] and t > 1.0:
+                self.switch_program(self.program)
+        # injected current: pulses on the control clock
+        if self._pulse_from - 1e-9 <= t < self._pulse_until - 1e-9:
+            self.i_drive[:] = self._pulse
+        else:
+            self.i_drive[:] = 0.0
+        self.recorder.record(self, s, targets)
+        if self.camera is not None and cfg.video_every and self.tick_count % cfg.video_every == 0:
+            self.camera.capture()
+        self.tick_count += 1
+        self.last = s
+        if self._progress is not None and self.tick_count % 20 == 0:
+            self._progress.update(20)
+        if self.fell_at is None and body.fell():
+            self.fell_at = t
+        if self.fell_at is not None and t - self.fell_at >= cfg.stop_after_fall:
+            self.net.stop()
+
+    def _fail(self, reason, t):
+        self.failure = SimulationFailed(reason, t)
+        self.net.stop()
+
+    # ------------------------------------------------------------ run
+    def run(self, progress=None):
+        """Run the whole duration in one ``Network.run``.
+
+        Returns
+        -------
+        SimulationFailed or None
+            The failure if the run stopped on invalid state (the recording is kept).
+        """
+        from brian2 import Network, network_operation, second
+
+        cdt = self.config.control_dt
+
+        @network_operation(dt=cdt * second, when="start", name="body_coupling")
+        def coupling():
+            self.tick()
+
+        self.net = Network(*self.cpg.objects, coupling, *self.recorder.monitors(self))
+        self._progress = progress
+        n_ticks = int(round(self.config.duration / cdt))
+        self.net.run(n_ticks * cdt * second, namespace={})
+        self.recorder.finish(self)
+        return self.failure
+
+    def close(self):
+        self.body.close()
