@@ -791,8 +791,7 @@ def plot_results(sweep, df, out):
             means = sel.groupby([p["y"], p["x"]])[metric].mean()
             for (yv, xv), v in means.items():
                 grid[ys.index(yv), xs.index(xv)] = v
-            cmap = matplotlib.colormaps["viridis"].copy()
-            cmap.set_bad("0.8")
+            cmap = matplotlib.colormaps["viridis"].with_extremes(bad="0.8")
             im = ax.imshow(np.ma.masked_invalid(grid), origin="lower", aspect="auto",
                            cmap=cmap)
             step_x = max(1, len(xs) // 10)

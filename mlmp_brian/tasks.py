@@ -36,6 +36,17 @@ def _unknown(table, allowed, source, where):
                          source, f"{where}{bad[0]}")
 
 
+def _check_override(network, key, value, source):
+    """``--set KEY=VALUE`` on ``network``; an error names the sweep file and ``vary.KEY``."""
+    from mlmp_brian.network import load_network
+    try:
+        load_network(network, overrides={key: value})
+    except InputError as exc:
+        if exc.source != "--set":   # a problem of the network file itself
+            raise
+        raise InputError(exc.message, source, f"vary.{key}") from None
+
+
 def _pulses(items, source, key):
     from mlmp_brian.simulate import parse_pulse
     if not isinstance(items, list):
@@ -132,7 +143,7 @@ class NetworkTask:
         name = base.get("network", "one_joint")
         for key, vals in values.items():
             for v in vals:
-                load_network(name, overrides={key: v})
+                _check_override(name, key, v, source)
 
     def metric_names(self, base):
         spec = self.check_base(base, "base")
@@ -238,7 +249,6 @@ class WalkTask:
                 raise InputError(exc.message, source, f"base.push[{n}]") from None
 
     def check_params(self, base, values, source):
-        from mlmp_brian.network import load_network
         self.check_base(base, source)
         scenarios = [base["scenario"]] + [str(v) for v in values.get("scenario", [])]
         networks = {self._network_for(s) for s in scenarios}
@@ -263,7 +273,7 @@ class WalkTask:
                 if net is None:
                     continue
                 for v in vals:
-                    load_network(net, overrides={key: v})
+                    _check_override(net, key, v, source)
         if pushed and "push.force" not in values:
             raise InputError("a swept push needs push.force", source, pushed[0])
 

@@ -1,0 +1,265 @@
+"""Sweeps on a real local Dask cluster (two worker processes), with the fast 'cell' task.
+
+The per-worker Brian2 caches live under the default cache root (or
+``MLMP_TEST_SWEEP_CACHE``) so that the Cython code is compiled once per
+machine, not once per test.
+"""
+import json
+import os
+import signal
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import pandas as pd
+import pytest
+
+from mlmp_brian import cli
+from mlmp_brian.errors import InputError
+from mlmp_brian.sweep import default_cache_root, load_sweep, run_sweep, shipped_sweeps
+
+CACHE = os.environ.get("MLMP_TEST_SWEEP_CACHE", default_cache_root())
+
+
+def _write(tmp_path, text, name="s.toml"):
+    p = tmp_path / name
+    p.write_text(text, encoding="utf-8")
+    return p
+
+
+def _cell_sweep(tmp_path, n_s=2, n_f=2, repeats=2, duration=2.0, extra=""):
+    return _write(tmp_path, f"""
+[sweep]
+name = "t"
+task = "cell"
+repeats = {repeats}
+metrics = ["period_s", "amplitude", "final_V"]
+{extra}
+[base]
+duration = {duration}
+pulses = ["0.2:0.28:1.0"]
+
+[vary.grid]
+sigma_s = {{ start = 2.0, stop = 4.6, num = {n_s} }}
+sigma_f = {{ start = 1.0, stop = 2.0, num = {n_f} }}
+""")
+
+
+def _finished(out):
+    runs = Path(out) / "runs"
+    return sorted(p.name for p in runs.iterdir()
+                  if not p.name.startswith(".") and (p / "result.json").is_file())
+
+
+def test_shipped_sweeps_are_valid():
+    paths = shipped_sweeps()
+    names = {p.stem for p in paths}
+    assert {"fig5_map", "push_robustness", "slope"} <= names
+    for p in paths:
+        s = load_sweep(p)                       # validates every key and value, runs nothing
+        assert len(s.runs) > 0
+        assert len({r.name for r in s.runs}) == len(s.runs)
+    fig5 = load_sweep("fig5_map")
+    assert fig5.task == "cell" and len(fig5.runs) >= 1000
+    push = load_sweep("push_robustness")
+    assert set(push.axes["reflex"]) == {True, False}
+    assert set(push.axes["phase_resetting"]) == {True, False}
+    assert set(push.axes["push.direction"]) == {0, 180}
+    slope = load_sweep("slope")
+    assert min(slope.axes["slope"]) == -10.0 and max(slope.axes["slope"]) == 15.0
+
+
+def test_expansion_grid_list_random_seeds(tmp_path):
+    p = _write(tmp_path, """
+[sweep]
+task = "cell"
+seeds = [3, 7]
+metrics = ["amplitude"]
+[vary.grid]
+sigma_s = [2.0, 3.0, 4.0]
+[vary.list]
+tau_m = ["50 ms", "100 ms"]
+A_f = [4, 5]
+[vary.random]
+samples = 4
+seed = 11
+sigma_f = { low = 1.0, high = 2.0 }
+""")
+    s = load_sweep(p)
+    assert len(s.runs) == 3 * 2 * 4 * 2
+    assert {r.seed for r in s.runs} == {3, 7}
+    again = load_sweep(p)
+    assert [r.params for r in again.runs] == [r.params for r in s.runs]  # seeded samples
+    for r in s.runs:   # list columns are taken row by row, never crossed
+        assert (r.params["tau_m"], r.params["A_f"]) in {("50 ms", 4), ("100 ms", 5)}
+        assert 1.0 <= r.params["sigma_f"] <= 2.0
+
+
+def test_small_sweep_complete_and_table_matches(tmp_path):
+    sweep = load_sweep(_cell_sweep(tmp_path))
+    out = tmp_path / "out"
+    stats = run_sweep(sweep, out, workers=2, cache_root=CACHE, progress=False,
+                      log=lambda m: None)
+    assert stats["total"] == stats["executed"] == stats["done"] == 8
+    assert stats["failed"] == stats["missing"] == 0
+    assert _finished(out) == sorted(r.name for r in sweep.runs)
+    assert not list((out / "runs").glob(".tmp-*"))
+    table = pd.read_parquet(out / "results.parquet")
+    assert len(table) == 8 and set(table["status"]) == {"done"}
+    workers = set()
+    for _, row in table.iterrows():
+        run_dir = out / "runs" / row["name"]
+        rec = json.loads((run_dir / "result.json").read_text())
+        summary = json.loads((run_dir / "summary.json").read_text())
+        trace = (run_dir / "trace.csv").read_text().splitlines()
+        assert trace[0] == "t,V,q" and len(trace) > 1000   # the recording is there too
+        assert rec["parameters"] == {"sigma_s": row["sigma_s"], "sigma_f": row["sigma_f"]}
+        assert rec["seed"] == row["seed"]
+        assert row["amplitude"] == pytest.approx(summary["amplitude"])
+        assert row["final_V"] == pytest.approx(summary["final_V"])
+        # the trace's last V is the summary's
+        assert float(trace[-1].split(",")[1]) == pytest.approx(summary["final_V"], abs=1e-5)
+        workers.add(rec["worker"])
+    assert len(workers) == 2                                 # both processes worked
+    assert (out / "heatmap_amplitude_sigma_s_sigma_f.png").stat().st_size > 1000
+    # a second run of the same sweep executes nothing
+    again = run_sweep(sweep, out, workers=2, cache_root=CACHE, progress=False,
+                      log=lambda m: None)
+    assert again["executed"] == 0 and again["skipped"] == 8 and again["done"] == 8
+
+
+def test_killing_a_worker_loses_no_run(tmp_path):
+    from distributed import Client, LocalCluster
+    sweep = load_sweep(_cell_sweep(tmp_path, n_s=3, n_f=2, repeats=2, duration=4.0))
+    out = tmp_path / "out"
+    result = {}
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
+        t = threading.Thread(target=lambda: result.update(run_sweep(
+            sweep, out, scheduler=cluster.scheduler_address, cache_root=CACHE,
+            progress=False, log=lambda m: None)))
+        t.start()
+        deadline = time.time() + 150
+        while (not (out / "runs").is_dir() or len(_finished(out)) < 2) and time.time() < deadline:
+            time.sleep(0.2)
+        assert len(_finished(out)) < len(sweep.runs), "sweep ended before the kill"
+        pids = list(client.run(os.getpid).values())
+        os.kill(pids[0], signal.SIGKILL)
+        t.join(240)
+        assert not t.is_alive()
+    assert result["total"] == 12 and result["missing"] == 0
+    assert result["done"] + result["failed"] == 12
+    assert _finished(out) == sorted(r.name for r in sweep.runs)
+    table = pd.read_parquet(out / "results.parquet")
+    assert set(table["status"]) <= {"done", "failed"}
+    assert table.loc[table.status == "failed", "reason"].notna().all()
+
+
+def test_crashed_process_recorded_failed(tmp_path):
+    """A run in its own process that dies by a signal is a failed run with the reason."""
+    import psutil
+    from distributed import Client, LocalCluster
+    sweep = load_sweep(_cell_sweep(tmp_path, n_s=2, n_f=1, repeats=2, duration=20.0,
+                                   extra='isolation = "process"'))
+    out = tmp_path / "out"
+    result = {}
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                      dashboard_address=":0") as cluster, Client(cluster) as client:
+        t = threading.Thread(target=lambda: result.update(run_sweep(
+            sweep, out, scheduler=cluster.scheduler_address, retries=0, cache_root=CACHE,
+            progress=False, log=lambda m: None)))
+        t.start()
+        pids = list(client.run(os.getpid).values())
+        victim = None
+        deadline = time.time() + 120
+        while victim is None and time.time() < deadline:
+            for pid in pids:
+                for child in psutil.Process(pid).children(recursive=True):
+                    if "mlmp_brian.tasks" in " ".join(child.cmdline()):
+                        victim = child
+                        break
+            time.sleep(0.1)
+        assert victim is not None
+        time.sleep(1.0)
+        victim.send_signal(signal.SIGSEGV)
+        t.join(300)
+        assert not t.is_alive()
+    assert result["missing"] == 0 and result["failed"] == 1 and result["done"] == 3
+    table = pd.read_parquet(out / "results.parquet")
+    reason = table.loc[table.status == "failed", "reason"].iloc[0]
+    assert "SIGSEGV" in reason
+
+
+def _sweep_cmd(path, out):
+    return [sys.executable, "-m", "mlmp_brian", "sweep", str(path), "--out", str(out),
+            "--workers", "2", "--cache-dir", CACHE]
+
+
+def test_interrupt_then_rerun_finishes_only_the_rest(tmp_path):
+    path = _cell_sweep(tmp_path, n_s=4, n_f=2, repeats=2, duration=3.0)   # 16 runs
+    out = tmp_path / "out"
+    env = dict(os.environ, CI="true")
+    proc = subprocess.Popen(_sweep_cmd(path, out), stdout=subprocess.PIPE,
+                            stderr=subprocess.PIPE, text=True, env=env)
+    deadline = time.time() + 150
+    while time.time() < deadline and proc.poll() is None:
+        if (out / "runs").is_dir() and len(_finished(out)) >= 3:
+            break
+        time.sleep(0.1)
+    proc.send_signal(signal.SIGINT)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 130, err
+    first = _finished(out)
+    assert 3 <= len(first) < 16
+    before = {n: (out / "runs" / n / "result.json").stat().st_ino for n in first}
+    done = subprocess.run(_sweep_cmd(path, out), capture_output=True, text=True, env=env,
+                          timeout=240)
+    assert done.returncode == 0, done.stderr
+    stats = json.loads(done.stdout.strip().splitlines()[-1])
+    assert stats["skipped"] == len(first)
+    assert stats["executed"] == 16 - len(first)
+    assert stats["done"] == 16 and stats["missing"] == 0
+    after = {n: (out / "runs" / n / "result.json").stat().st_ino for n in first}
+    assert after == before                    # finished runs were not run again
+    assert len(pd.read_parquet(out / "results.parquet")) == 16
+
+
+@pytest.mark.parametrize("text, needle", [
+    ("[sweep\ntask = 'cell'", "not valid TOML"),
+    ("[sweep]\ntask = 'cell'\nmetrics = ['amplitude']\nrepeat = 2\n", "sweep.repeat"),
+    ("[sweep]\ntask = 'cel'\nmetrics = ['amplitude']\n", "unknown task"),
+    ("[sweep]\ntask = 'cell'\nmetrics = ['amplitude']\n[vary.grid]\nsigma_x = [1, 2]\n",
+     "sigma_x"),
+    ("[sweep]\ntask = 'cell'\nmetrics = ['amplitude']\n[vary.grid]\ntau_m = ['1 volt']\n",
+     "tau_m"),
+    ("[sweep]\ntask = 'cell'\nmetrics = ['periodd']\n", "periodd"),
+    ("[sweep]\ntask = 'network'\nmetrics = ['energy.joint']\n[vary.grid]\n"
+     "'RG.sigma_z' = [1]\n", "RG.sigma_z"),
+    ("[sweep]\ntask = 'walk'\nmetrics = ['distance_m']\n[base]\nscenario = 'walk'\n"
+     "[vary.grid]\nwobble = [1]\n", "wobble"),
+])
+def test_bad_sweep_files_exit_2(tmp_path, capsys, text, needle):
+    p = _write(tmp_path, text)
+    with pytest.raises(InputError):
+        load_sweep(p)
+    status = cli.main(["sweep", str(p), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert str(p) in err and needle in err
+    assert not (tmp_path / "o").exists()        # nothing ran
+
+
+def test_scheduler_that_does_not_answer_exits_2(tmp_path, capsys):
+    import socket
+    with socket.socket() as s:                 # a free port nobody listens on
+        s.bind(("127.0.0.1", 0))
+        port = s.getsockname()[1]
+    t0 = time.time()
+    status = cli.main(["sweep", str(_cell_sweep(tmp_path)), "--out", str(tmp_path / "o"),
+                       "--scheduler", f"tcp://127.0.0.1:{port}"])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert "--scheduler" in err and f"127.0.0.1:{port}" in err
+    assert time.time() - t0 < 30
