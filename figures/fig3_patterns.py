@@ -13,7 +13,7 @@ the step.  All six cells are one vectorised Brian2 run (RG -> RG synapses off).
 """
 import numpy as np
 
-from figures import common
+from . import common
 
 NAME = "fig3_patterns"
 PULSE = (1.0, 1.08)

@@ -10,7 +10,7 @@ theta_MLR > 0 lowers the threshold; the flexor curve is its mirror).
 """
 import numpy as np
 
-from figures import common
+from . import common
 
 NAME = "fig4_pf_modulation"
 THETA_MLR = (-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 2.0)

@@ -30,7 +30,7 @@ sigma_f ~ 0.85 and sigma_s ~ sigma_f - 0.8 (dashed: single-cell lines).
 """
 import numpy as np
 
-from figures import common
+from . import common
 
 NAME = "fig5_pattern_map"
 CLASSES = ("plateau", "quiescent", "almost", "oscillator")
