@@ -521,8 +521,18 @@ class ClosedLoop:
         self.net = Network(*self.cpg.objects, coupling, *self.recorder.monitors(self))
         self._progress = progress
         n_ticks = int(round(self.config.duration / cdt))
-        self.net.run(n_ticks * cdt * second, namespace={})
-        self.recorder.finish(self)
+        try:
+            self.net.run(n_ticks * cdt * second, namespace={})
+        except Exception as exc:   # anything raised mid-run: keep what was recorded
+            original = getattr(exc, "__cause__", None) or exc
+            if isinstance(original, InputError):
+                raise original from None
+            if self.failure is None:
+                self.failure = SimulationFailed(
+                    f"{type(original).__name__}: {str(original).strip().splitlines()[0]}"
+                    if str(original).strip() else type(original).__name__, self.body.time)
+        finally:
+            self.recorder.finish(self)
         return self.failure
 
     def close(self):

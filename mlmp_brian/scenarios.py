@@ -1,0 +1,105 @@
+"""The walking scenarios of ``mlmp walk --scenario NAME`` (paper Sect. 4.3 and 5).
+
+A scenario is a set of defaults for a closed-loop run; every field can be
+overridden from the command line.  The paper's values are kept where they
+apply to our body, and where they must be scaled the field says how.
+"""
+from dataclasses import dataclass, field
+
+from mlmp_brian.errors import InputError
+
+#: the paper's uphill ankle modulation (Sect. 5.2.2), for 11 deg
+UPHILL_SLOPE_DEG = 11.0
+UPHILL_MODULATION = {"*AnklePitch.PF.alpha_MLR": -0.2, "*AnklePitch.PF.theta_MLR": 0.15}
+#: Fig. 8: 10 N on a 22 kg biped, held for a whole step
+PAPER_PHASE_RESET_FORCE_N = 10.0
+PAPER_PHASE_RESET_MASS_KG = 22.0
+
+
+@dataclass
+class Scenario:
+    """Defaults of one scenario.
+
+    Attributes
+    ----------
+    name, description : str
+    network : str
+        Network file (a shipped name or a path).
+    duration : float
+        Simulated time (s).
+    slope_deg : float
+        Ground slope (deg; positive uphill along the walking direction).
+    pushes : list of tuple
+        ``(force N, duration s, start s, direction deg)``.
+    phase_resetting, reflex : bool
+        Phase resetting at foot landing (Sect. 4.3); the accelerometer-triggered
+        recovery motor program (Sect. 5.3).
+    slope_modulation : bool
+        Apply the paper's ankle modulation, scaled by slope / 11 deg.
+    poincare : bool
+        Add the Poincaré analysis of torso inclination to the summary.
+    compare_phase_resetting : bool
+        Run twice, with and without phase resetting (Fig. 8).
+    push_step : bool
+        The push lasts one step (its duration is set from the gait period).
+    """
+
+    name: str
+    description: str
+    network: str = "nao_walking"
+    duration: float = 20.0
+    slope_deg: float = 0.0
+    pushes: list = field(default_factory=list)
+    phase_resetting: bool = True
+    reflex: bool = True
+    slope_modulation: bool = False
+    poincare: bool = False
+    compare_phase_resetting: bool = False
+    settings: dict = field(default_factory=dict)
+
+
+def phase_reset_force(mass_kg):
+    """Fig. 8's push scaled to a robot of ``mass_kg``: the same force per kilogram."""
+    return PAPER_PHASE_RESET_FORCE_N * mass_kg / PAPER_PHASE_RESET_MASS_KG
+
+
+SCENARIOS = {
+    "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
+    "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "
+                       "(alpha_MLR = -0.2, theta_MLR = 0.15; Sect. 5.2.2)",
+                       duration=30.0, slope_deg=UPHILL_SLOPE_DEG, slope_modulation=True),
+    "long": Scenario("long", "250 s on flat ground and the Poincaré analysis of torso "
+                     "inclination (Sect. 5.2.3, Figs. 10-11)", duration=250.0, poincare=True),
+    "push": Scenario("push", "a 34 N push for 0.1 s at t = 9 s from behind; the accelerometer "
+                     "switches to the recovery motor program (Sect. 5.3, Fig. 12)",
+                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)]),
+    "phase-reset": Scenario("phase-reset", "Fig. 8: the same push held for a whole step, with "
+                            "and without phase resetting (force scaled by mass from 10 N on "
+                            "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False),
+}
+#: other names accepted for a scenario
+ALIASES = {"walk": "flat"}
+
+
+def get_scenario(name):
+    """The :class:`Scenario` called ``name`` (a copy; InputError if unknown)."""
+    import copy
+    key = ALIASES.get(name, name)
+    if key not in SCENARIOS:
+        raise InputError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}",
+                         key="--scenario")
+    return copy.deepcopy(SCENARIOS[key])
+
+
+def slope_modulation(slope_deg):
+    """The ankle descending control for a slope: the paper's values scaled by slope / 11 deg.
+
+    alpha_MLR = -0.2 flips and flattens the ankle PF sigmoid and theta_MLR shifts
+    its centre; theta_MLR grows with the slope (0.15 at 11 deg, negative downhill,
+    where extension dominates).  Flat ground: no modulation.
+    """
+    if slope_deg == 0:
+        return {}
+    return {"*AnklePitch.PF.alpha_MLR": UPHILL_MODULATION["*AnklePitch.PF.alpha_MLR"],
+            "*AnklePitch.PF.theta_MLR": UPHILL_MODULATION["*AnklePitch.PF.theta_MLR"]
+            * slope_deg / UPHILL_SLOPE_DEG}
