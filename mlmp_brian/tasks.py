@@ -39,8 +39,16 @@ def _unknown(table, allowed, source, where):
 def _check_override(network, key, value, source):
     """``--set KEY=VALUE`` on ``network``; an error names the sweep file and ``vary.KEY``."""
     from mlmp_brian.network import load_network
+    keys = [key]
+    try:   # the walk's --set also takes keys that name several joints at once
+        from mlmp_brian.closed_loop import expand_key
+        keys = expand_key(load_network(network), key)
+    except ImportError:
+        pass
+    except InputError as exc:
+        raise InputError(exc.message, source, f"vary.{key}") from None
     try:
-        load_network(network, overrides={key: value})
+        load_network(network, overrides={k: value for k in keys})
     except InputError as exc:
         if exc.source != "--set":   # a problem of the network file itself
             raise

@@ -1,0 +1,118 @@
+"""Benchmark of the sweep machinery: N runs on a 2-worker Dask cluster vs one after another.
+
+    python benchmarks/bench_sweep.py                 # 8 walks of 5 s (task 'walk')
+    python benchmarks/bench_sweep.py --task cell     # 8 RG cells of 30 s
+
+Both sides run the same runs through the same task code
+(:func:`mlmp_brian.tasks.run_task`): the sequential side in this process, one
+after another; the sweep side through ``run_sweep`` on an embedded local
+cluster (cluster start-up, scheduling, per-run records and the aggregation
+included).  A walk runs as an ``mlmp walk`` subprocess on both sides, as the
+sweep always runs it.  Printed: both wall times, the speed-up, and the batch
+overhead per run, ``(workers * T_sweep - T_sequential) / N`` core-seconds: what
+the machinery costs on top of the work itself.
+
+The Brian2 code is compiled before timing (one untimed run here; the workers'
+caches under ``--cache-dir`` are warm after any earlier sweep, else the first
+run of each worker compiles and the overhead says so).
+"""
+import argparse
+import json
+import shutil
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+from mlmp_brian.sweep import default_cache_root, load_sweep, run_sweep
+from mlmp_brian.tasks import run_task
+
+
+def sweep_text(task, runs, duration):
+    if task == "walk":
+        forces = ", ".join(str(2.0 * i) for i in range(runs))
+        return f"""
+[sweep]
+name = "bench_walk"
+task = "walk"
+metrics = ["distance_m", {{ name = "survived", from = "fell", invert = true }}]
+[base]
+scenario = "flat"
+duration = {duration}
+[vary.grid]
+"push.force" = [{forces}]      # N, a small push at t = 3 s: eight different walks
+"push.time" = [3.0]
+"""
+    sigmas = ", ".join(f"{3.0 + 0.25 * i:.2f}" for i in range(runs))
+    return f"""
+[sweep]
+name = "bench_cell"
+task = "cell"
+metrics = ["period_s", "amplitude"]
+[base]
+duration = {duration}
+[vary.grid]
+sigma_s = [{sigmas}]
+"""
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--task", choices=("walk", "cell"), default="walk")
+    ap.add_argument("--runs", type=int, default=8)
+    ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--duration", type=float, default=None,
+                    help="model time per run in s (default 5 for walk, 30 for cell)")
+    ap.add_argument("--cache-dir", default=default_cache_root())
+    args = ap.parse_args(argv)
+    duration = args.duration or (5.0 if args.task == "walk" else 30.0)
+    work = Path(tempfile.mkdtemp(prefix="bench_sweep_"))
+    try:
+        path = work / "bench.toml"
+        path.write_text(sweep_text(args.task, args.runs, duration), encoding="utf-8")
+        sweep = load_sweep(path)
+        assert len(sweep.runs) == args.runs
+
+        warm = work / "warm"
+        warm.mkdir()
+        run_task(sweep.task, sweep.base, sweep.runs[0].params, 0, warm)   # compile, untimed
+
+        seq_dir = work / "sequential"
+        t0 = time.perf_counter()
+        seq = []
+        for r in sweep.runs:
+            d = seq_dir / r.name
+            d.mkdir(parents=True)
+            t1 = time.perf_counter()
+            run_task(sweep.task, sweep.base, r.params, r.seed, d)
+            seq.append(time.perf_counter() - t1)
+        t_seq = time.perf_counter() - t0
+
+        out = work / "sweep"
+        t0 = time.perf_counter()
+        stats = run_sweep(sweep, out, workers=args.workers, cache_root=args.cache_dir,
+                          progress=False, log=lambda m: print("  " + m, file=sys.stderr))
+        t_sweep = time.perf_counter() - t0
+        inside = [json.loads((out / "runs" / r.name / "result.json").read_text())["elapsed_s"]
+                  for r in sweep.runs]
+        if stats["done"] != args.runs:
+            print(f"warning: {stats['failed']} runs failed", file=sys.stderr)
+
+        n = args.runs
+        print(f"task {args.task}, {n} runs of {duration:g} s model time, "
+              f"{args.workers} workers")
+        print(f"sequential, one process : {t_seq:8.2f} s  ({t_seq / n:.2f} s per run, "
+              f"min {min(seq):.2f} max {max(seq):.2f})")
+        print(f"sweep on Dask           : {t_sweep:8.2f} s  (runs took {sum(inside) / n:.2f} s "
+              "each inside the workers)")
+        print(f"speed-up                : {t_seq / t_sweep:8.2f}  (ideal {args.workers})")
+        print(f"batch overhead per run  : {(args.workers * t_sweep - t_seq) / n:8.2f} "
+              "core-s  ((workers x T_sweep - T_seq) / N)")
+        print(f"  of which inside a run : {(sum(inside) - t_seq) / n:8.2f} s  (first-run "
+              "imports/compiles in the workers, records)")
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+
+
+if __name__ == "__main__":
+    main()
