@@ -1,0 +1,186 @@
+"""Benchmark: the Fig. 5 map (N x N one-joint circuits, 20 s of model time)
+through the package against a plain vectorised NumPy loop of the same equations.
+
+Both integrate the RG cells (eqs. 1-8) with fourth-order Runge-Kutta at
+dt = 1 ms, with the synaptic inputs (RG -> RG through tanh(V/A_f), pulses) held
+over the step as Brian2 does for summed variables, and evaluate the static PF,
+MN, SN and joint layers (eqs. 9-15) and the on-line energy (eq. 14) every step.
+Each runtime runs in its own subprocess:
+
+- ``numpy``: the hand loop below (reference);
+- ``cython``: the package as ``mlmp figure fig5`` runs it (Brian2 runtime, Cython);
+- ``standalone``: the same build under Brian2 ``cpp_standalone``; compiled once,
+  then re-run with new sigma values through ``device.run(run_args=...)``
+  (steady state = a re-run, no compilation).
+
+Usage: ``python benchmarks/bench_fig5_map.py [--n 100] [--duration 20] [--threads 0]``.
+Prints one line per runtime, the ratios package/numpy, and a JSON line.
+"""
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tempfile
+import time
+
+import numpy as np
+
+PULSE = (1.0, 1.08, 5.0)
+
+
+def grid(n):
+    g = np.linspace(0.0, 5.0, n)
+    ss, sf = np.meshgrid(g, g, indexing="ij")
+    return ss.ravel(), sf.ravel()
+
+
+def run_numpy(n, duration):
+    """Vectorised NumPy RK4 of the one-joint circuit, parameters as one_joint.toml."""
+    from mlmp_brian.network import SLOPE_90
+    ss, sf = grid(n)
+    sigma_s, sigma_f = np.repeat(ss, 2), np.repeat(sf, 2)
+    tau_m, tau_s, A_f, E_s = 0.1, 2.0, 5.0, 0.0
+    dt = 1e-3
+    steps = int(round(duration / dt))
+    side = np.tile([1.0, -1.0], n * n)
+    V = np.zeros(2 * n * n)
+    q = np.zeros(2 * n * n)
+    angle_prev = np.zeros(n * n)
+    energy = np.zeros(n * n)
+    alpha_s = SLOPE_90 / 4.0          # range [-2, 2]
+    sn_alpha = np.array([alpha_s, -alpha_s])
+    pf_alpha, pf_theta, mn_alpha, mn_theta, M, w_sn = 0.5, 0.0, 5.0, 0.5, 5.0, -0.4
+
+    def f(V, q, drive):
+        fast = V - A_f * np.tanh((sigma_f / A_f) * V)
+        q_inf = sigma_s * (V - E_s)
+        return -(fast + q - drive) / tau_m, (q_inf - q) / tau_s
+
+    angle = np.zeros(n * n)
+    t0 = time.perf_counter()
+    for k in range(steps):
+        t = k * dt
+        pulse = PULSE[2] * side if PULSE[0] - 1e-12 <= t < PULSE[1] - 1e-12 else 0.0
+        s = np.tanh(V / A_f)
+        drive = pulse - s.reshape(-1, 2)[:, ::-1].ravel()       # RG-E <-> RG-F, w = -1
+        k1v, k1q = f(V, q, drive)
+        k2v, k2q = f(V + 0.5 * dt * k1v, q + 0.5 * dt * k1q, drive)
+        k3v, k3q = f(V + 0.5 * dt * k2v, q + 0.5 * dt * k2q, drive)
+        k4v, k4q = f(V + dt * k3v, q + dt * k3q, drive)
+        V = V + dt / 6 * (k1v + 2 * k2v + 2 * k3v + k4v)
+        q = q + dt / 6 * (k1q + 2 * k2q + 2 * k3q + k4q)
+        # static layers on the new state (eqs. 9-13, 15) and eq. 14
+        rho = 1 / (1 + np.exp(sn_alpha[None, :] * (0.0 - angle[:, None])))   # ES, FS
+        pf = 1 / (1 + np.exp(pf_alpha * (pf_theta - V)))
+        mn = 1 / (1 + np.exp(mn_alpha * (mn_theta - (pf + w_sn * rho.ravel()) / 2)))
+        angle = M * (mn[0::2] - mn[1::2])
+        energy += (angle - angle_prev) ** 2 / dt
+        angle_prev = angle
+    elapsed = time.perf_counter() - t0
+    return {"runtime": "numpy", "run_s": elapsed, "energy_mean": float(energy.mean())}
+
+
+def _package_network(n, duration):
+    from brian2 import Network, second
+    from mlmp_brian.network import build, load_network
+    from mlmp_brian.simulate import antiphase_pulses, attach_stimulus
+    cpg = build(load_network("one_joint"), replicas=n * n)
+    ss, sf = grid(n)
+    cpg.set_parameter("RG", "sigma_s", np.repeat(ss, 2))
+    cpg.set_parameter("RG", "sigma_f", np.repeat(sf, 2))
+    dt = float(cpg.spec.dt / second)
+    joint = cpg.groups["JOINT"]
+    ops = [attach_stimulus(cpg.groups["RG"], antiphase_pulses(*PULSE), duration, dt),
+           joint.run_regularly("energy += (angle - angle_prev)**2 / dt\nangle_prev = angle",
+                               dt=joint.clock.dt, when="end", name="cpg_joint_energy")]
+    return cpg, Network(*cpg.objects, *ops)
+
+
+def run_cython(n, duration):
+    from brian2 import second
+    from mlmp_brian import engine
+    from mlmp_brian.simulate import antiphase_pulses, run_network
+    engine.configure("cython")
+    from mlmp_brian.network import build, load_network
+    t0 = time.perf_counter()
+    cpg = build(load_network("one_joint"), replicas=n * n)
+    ss, sf = grid(n)
+    cpg.set_parameter("RG", "sigma_s", np.repeat(ss, 2))
+    cpg.set_parameter("RG", "sigma_f", np.repeat(sf, 2))
+    t1 = time.perf_counter()
+    out = run_network(cpg, duration, antiphase_pulses(*PULSE))
+    t2 = time.perf_counter()
+    return {"runtime": "cython", "build_s": t1 - t0, "run_s": t2 - t1,
+            "energy_mean": float(np.mean(out["energy"]))}
+
+
+def run_standalone(n, duration, threads):
+    from brian2 import device, prefs, second, set_device
+    set_device("cpp_standalone", build_on_run=False)
+    if threads:
+        prefs.devices.cpp_standalone.openmp_threads = threads
+    cpg, net = _package_network(n, duration)
+    net.run(duration * second, namespace={})
+    out_dir = tempfile.mkdtemp(prefix="bench_standalone_")
+    t0 = time.perf_counter()
+    device.build(directory=out_dir, compile=True, run=False)
+    t1 = time.perf_counter()
+    rg = cpg.groups["RG"]
+    ss, sf = grid(n)
+    times = []
+    for rep in range(2):       # re-runs with new arguments, no recompilation
+        a = time.perf_counter()
+        device.run(run_args={rg.sigma_s: np.repeat(ss, 2), rg.sigma_f: np.repeat(sf, 2)})
+        times.append(time.perf_counter() - a)
+    energy = np.asarray(cpg.groups["JOINT"].energy[:] * second)
+    return {"runtime": "standalone", "threads": threads, "compile_s": t1 - t0,
+            "run_s": min(times), "runs_s": times, "energy_mean": float(energy.mean())}
+
+
+def _child(args):
+    if args.child == "numpy":
+        res = run_numpy(args.n, args.duration)
+    elif args.child == "cython":
+        res = run_cython(args.n, args.duration)
+    else:
+        res = run_standalone(args.n, args.duration, args.threads)
+    print("RESULT " + json.dumps(res))
+
+
+def main():
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--n", type=int, default=100, help="map side (n x n circuits)")
+    p.add_argument("--duration", type=float, default=20.0, help="model time (s)")
+    p.add_argument("--threads", type=int, default=0, help="OpenMP threads for standalone")
+    p.add_argument("--runtimes", default="numpy,cython,standalone")
+    p.add_argument("--child", help=argparse.SUPPRESS)
+    args = p.parse_args()
+    if args.child:
+        return _child(args)
+    results = {}
+    for rt in args.runtimes.split(","):
+        cmd = [sys.executable, __file__, "--child", rt, "--n", str(args.n),
+               "--duration", str(args.duration), "--threads", str(args.threads)]
+        proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tempfile.gettempdir())
+        line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
+        if proc.returncode or not line:
+            print(f"{rt}: failed\n{proc.stderr[-2000:]}", file=sys.stderr)
+            continue
+        results[rt] = json.loads(line[0][7:])
+        print(f"{rt:10s} run {results[rt]['run_s']:8.2f} s   "
+              + "  ".join(f"{k} {v:.2f}" for k, v in results[rt].items()
+                          if k.endswith("_s") and k != "run_s")
+              + f"   mean energy {results[rt]['energy_mean']:.3f}")
+    summary = {"n": args.n, "duration_s": args.duration, "cpus": os.cpu_count(),
+               "results": results}
+    if "numpy" in results:
+        for rt in ("cython", "standalone"):
+            if rt in results:
+                summary[f"ratio_{rt}_over_numpy"] = results[rt]["run_s"] / results["numpy"]["run_s"]
+                print(f"ratio {rt}/numpy = {summary[f'ratio_{rt}_over_numpy']:.3f}")
+    print(json.dumps(summary))
+
+
+if __name__ == "__main__":
+    main()
