@@ -25,8 +25,12 @@ Linear analysis of one cell at rest: oscillation near sigma_f = 1 + tau_m/tau_s
 (1.05), plateau (bistable) for sigma_s < sigma_f - 1, complex eigenvalues
 (almost) in between.  In the one-joint circuit the E and F cells inhibit each
 other with weight -1 through tanh(V/A_f); in the antiphase mode this adds about
-1/A_f = 0.2 to the effective sigma_f, so the boundaries move to
-sigma_f ~ 0.85 and sigma_s ~ sigma_f - 0.8 (dashed: single-cell lines).
+1/A_f = 0.2 to the effective sigma_f, which moves the oscillation onset to
+sigma_f ~ 0.85 (measured at 50 x 50: between 0.82 and 0.92).  The plateau
+region is also smaller than the single-cell sigma_s < sigma_f - 1 (measured
+boundary near sigma_s ~ (sigma_f - 1) / 2): the mutual inhibition pushes the
+pair out of the bistable state into antiphase oscillation.  Dashed lines: the
+single-cell predictions.
 """
 import numpy as np
 
