@@ -49,6 +49,7 @@ setup(
         "pandas>=2.1,<4",
         "pyarrow>=15,<30",
         "dask[distributed]>=2024.1",
+        "bokeh>=3.1,<4",            # the Dask dashboard
         "imageio>=2.34,<3",
         "imageio-ffmpeg>=0.5,<1",
     ],
