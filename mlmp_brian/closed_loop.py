@@ -39,6 +39,8 @@ BODY_SIGNALS = {
 #: the body counts as exploded beyond these values
 MAX_SPEED = 50.0        # m/s of the torso
 MAX_DISTANCE = 100.0    # m from the start
+#: an RG membrane potential beyond this has diverged (the walking cells stay within +-10)
+MAX_MEMBRANE = 1e4
 #: a landing needs the foot off the ground for at least this long before (s)
 MIN_SWING = 0.05
 
@@ -148,8 +150,8 @@ def read_program(spec, name):
                          "programs")
     raw = programs[name]
     where = f"programs.{name}"
-    _check_keys(raw, {"trigger", "threshold", "pulse", "pulse_duration", "patterns", "joints"},
-                where, src)
+    _check_keys(raw, {"trigger", "threshold", "window", "pulse", "pulse_duration", "patterns",
+                      "joints"}, where, src)
     trigger = raw.get("trigger", "accel_x")
     if trigger not in ("accel_x", "accel_y"):
         raise InputError("expected 'accel_x' or 'accel_y'", src, f"{where}.trigger")
@@ -172,6 +174,7 @@ def read_program(spec, name):
         joints[jname] = (jd["pattern"], int(jd["direction"]))
     return {"name": name, "trigger": trigger,
             "threshold": _number(raw, "threshold", where, src, 4.0),
+            "window": _number(raw, "window", where, src, 0.1),
             "pulse": _number(raw, "pulse", where, src, 2.0),
             "pulse_duration": _number(raw, "pulse_duration", where, src, 0.05),
             "patterns": patterns, "joints": joints}
@@ -284,6 +287,11 @@ class ClosedLoop:
         if "recovery" in spec.raw.get("programs", {}):
             self.program = read_program(spec, "recovery")
         self.program_switched_at = None
+        window = 1
+        if self.program is not None:
+            window = max(1, int(round(self.program["window"] / self.config.control_dt)))
+        self._accel_window = np.zeros(window)
+        self.accel_mean = 0.0
         # schedule
         self.schedule = sorted(self.config.schedule, key=lambda e: e.time)
         for e in self.schedule:
@@ -417,13 +425,20 @@ class ClosedLoop:
                 phi[n] = s.accel[1]
 
     def _foot_polygon(self, foot):
-        from mlmp_brian.body import convex_hull
+        """The landing foot's support polygon: its sole outline projected on the ground."""
+        from mlmp_brian import nao_model
         body, p = self.body, self._p
-        pts = [c[6][:2] for c in p.getContactPoints(body.robot_id, body.ground_id,
-                                                     self._foot_link[foot], -1,
-                                                     physicsClientId=body.client)
-               if c[9] > 0.0]
-        return convex_hull(pts) if len(pts) >= 3 else np.zeros((0, 2))
+        state = p.getLinkState(body.robot_id, self._foot_link[foot], computeForwardKinematics=1,
+                               physicsClientId=body.client)
+        pos = np.array(state[4])
+        rot = np.array(p.getMatrixFromQuaternion(state[5])).reshape(3, 3)
+        side = 1.0 if foot == 0 else -1.0
+        hl, hw = nao_model.SOLE_LENGTH / 2, nao_model.SOLE_WIDTH / 2
+        cx, cy = nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y
+        corners = np.array([[cx - hl, cy - hw], [cx + hl, cy - hw], [cx + hl, cy + hw],
+                            [cx - hl, cy + hw]])
+        local = np.column_stack([corners, np.full(4, -nao_model.FOOT_HEIGHT)])
+        return (pos + local @ rot.T)[:, :2]     # counter-clockwise seen from above
 
     def _phase_reset(self, s, t):
         for foot in (0, 1):
@@ -461,6 +476,9 @@ class ClosedLoop:
         if not (np.all(np.isfinite(angles)) and np.all(np.isfinite(self.V))):
             self._fail("non-finite values in the network (RG V or joint command)", t)
             return
+        if np.max(np.abs(self.V)) > MAX_MEMBRANE:
+            self._fail(f"non-finite growth in the network: |RG V| > {MAX_MEMBRANE:g}", t)
+            return
         targets = angles[self.target_src]
         body.set_targets((self.target_names, targets))
         body.step()
@@ -476,9 +494,14 @@ class ClosedLoop:
         self._write_sensors(s)
         if cfg.phase_resetting:
             self._phase_reset(s, t)
-        if cfg.reflex and self.program is not None and self.program_switched_at is None:
+        if self.program is not None:
+            # the accelerometer averaged over the program's window: foot impacts
+            # give spikes of tens of m/s^2 for one tick, a push a sustained force
             value = s.accel[0] if self.program["trigger"] == "accel_x" else s.accel[1]
-            if value > self.program["threshold"] and t > 1.0:
+            self._accel_window[self.tick_count % len(self._accel_window)] = value
+            self.accel_mean = float(self._accel_window.mean())
+            if cfg.reflex and self.program_switched_at is None and t > 1.0 and \
+                    self.accel_mean > self.program["threshold"]:
                 self.switch_program(self.program)
         # injected current: pulses on the control clock
         if self._pulse_from - 1e-9 <= t < self._pulse_until - 1e-9:

@@ -1,0 +1,226 @@
+"""The closed loop (issue 4): mlmp walk end to end, failure path, bad input, analyses.
+
+The default run has the fast tests (a few simulated seconds each); the
+behavioural checks of the issue take minutes and are marked ``slow``
+(``pytest -m slow``).
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mlmp_brian.analysis.gait import gait_summary, landings
+from mlmp_brian.analysis.poincare import fixed_point, section_returns
+from mlmp_brian.cli import main
+from mlmp_brian.recording import load
+
+SUMMARY_TYPES = {
+    "scenario": str, "status": str, "simulated_s": float, "fell": bool,
+    "fall_time_s": (float, type(None)), "distance_m": float, "mean_speed_mps": float,
+    "lateral_drift_m": float, "heading_change_deg": float, "steps": int,
+    "step_length_m": (float, type(None)), "cadence_steps_per_s": float, "slope_deg": float,
+    "push": (list, type(None)), "phase_resetting": bool, "reflex": bool, "seed": int,
+    "wall_s": float, "real_time_factor": float, "versions": dict,
+}
+
+
+def _walk(tmp_path, *args, name="run"):
+    out = tmp_path / name
+    rc = main(["walk", "--out", str(out), *args])
+    summary = json.loads((out / "summary.json").read_text()) if (out / "summary.json").exists() \
+        else None
+    return rc, out, summary
+
+
+@pytest.fixture(scope="module")
+def short_walk(tmp_path_factory):
+    """Three seconds of the flat scenario through the command line."""
+    tmp = tmp_path_factory.mktemp("walk")
+    return _walk(tmp, "--duration", "3", "--seed", "1")
+
+
+def test_short_walk_summary_fields_and_types(short_walk):
+    rc, out, s = short_walk
+    assert rc == 0
+    for key, typ in SUMMARY_TYPES.items():
+        assert key in s, key
+        value = s[key]
+        if typ is float and isinstance(value, int) and not isinstance(value, bool):
+            value = float(value)
+        assert isinstance(value, typ), (key, value)
+    assert s["scenario"] == "flat" and s["status"] == "ok"
+    assert s["seed"] == 1 and s["phase_resetting"] is True
+    assert s["simulated_s"] == pytest.approx(3.0, abs=0.02) or s["fell"]
+    assert s["real_time_factor"] > 0
+    assert {"brian2", "pybullet", "numpy"} <= set(s["versions"])
+
+
+def test_short_walk_recording_is_complete_and_finite(short_walk):
+    rc, out, s = short_walk
+    rec = load(out / "recording.npz")
+    n = len(rec["t"])
+    assert n == pytest.approx(round(s["simulated_s"] / 0.01), abs=1)
+    for key in ("q", "target", "RG_V", "RG_q", "PF", "MN", "SN_phi", "SN_rho", "JOINT_I_mn",
+                "fsr", "contact", "torso_rpy", "com", "accel", "gyro"):
+        assert len(rec[key]) == n, key
+        assert np.all(np.isfinite(rec[key].astype(float))), key
+    # the RG layer oscillates (walking rhythm), E and F of the hip in anti-phase
+    names = list(rec["cpg_joint_names"])
+    k = names.index("LHipPitch")
+    e, f = rec["RG_V"][50:, 2 * k], rec["RG_V"][50:, 2 * k + 1]
+    assert e.max() > 3 and e.min() < -3
+    assert np.corrcoef(e, f)[0, 1] < -0.9
+    for png in ("joints.png", "neurons.png", "torso.png", "gait.png"):
+        assert (out / png).stat().st_size > 1000
+
+
+def test_coupling_moves_raw_values_both_ways(short_walk):
+    """SN.phi holds the body's joint angle; the NAO target is posture + JOINT.I_mn."""
+    rc, out, s = short_walk
+    rec = load(out / "recording.npz")
+    sensors = list(rec["sensor_names"])
+    body = list(rec["body_joint_names"])
+    targets = list(rec["target_names"])
+    cpg = list(rec["cpg_joint_names"])
+    phi = rec["SN_phi"][:, sensors.index("LKneePitch:ES")]
+    q = rec["q"][:, body.index("LKneePitch")]
+    np.testing.assert_allclose(phi, q, atol=1e-6)
+    # AS of the knee reads the hip pitch angle
+    phi_as = rec["SN_phi"][:, sensors.index("LKneePitch:AS")]
+    np.testing.assert_allclose(phi_as, rec["q"][:, body.index("LHipPitch")], atol=1e-6)
+    # the target sent at a tick is the I_mn read at that tick plus the posture
+    i_mn = rec["JOINT_I_mn"][:, cpg.index("LHipPitch")]
+    tgt = rec["target"][:, targets.index("LHipPitch")]
+    np.testing.assert_allclose(tgt, -0.4 + i_mn, atol=1e-5)
+    assert "LHipYawPitch" not in targets and "RHipYawPitch" not in targets
+
+
+def test_nan_in_network_fails_and_keeps_recording(tmp_path):
+    # a membrane time constant of 1e-7 s integrated with 1 ms RK4 explodes at once
+    rc, out, s = _walk(tmp_path, "--duration", "2", "--set", "LHipPitch.RG.tau_m=1e-7")
+    assert rc == 1
+    assert s["status"] == "failed"
+    assert "non-finite" in s["reason"]
+    rec = load(out / "recording.npz")
+    assert 0 < len(rec["t"]) < 200
+
+
+@pytest.mark.parametrize("args", [
+    ["--scenario", "moonwalk"],
+    ["--push", "34:0.1"],
+    ["--push", "a:b:c"],
+    ["--set", "LHipPitch.RG.nope=1"],
+    ["--set", "Nose.RG.tau_m=0.1"],
+    ["--set", "RG.sigma_s"],
+    ["--network", "/nonexistent/net.toml"],
+    ["--duration", "-1"],
+    ["--at", "soon:RG.sigma_s=1"],
+])
+def test_bad_options_exit_2(tmp_path, args, capsys):
+    rc = main(["walk", "--out", str(tmp_path / "bad"), *args])
+    assert rc == 2
+    assert "error" in capsys.readouterr().err
+
+
+def test_bad_option_value_type_exit_2(tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["walk", "--duration", "long", "--out", str(tmp_path)])
+    assert exc.value.code == 2
+
+
+def test_schedule_changes_descending_control_mid_run(tmp_path):
+    """--at switches the hip pitch RG to a plateau at 1 s: its rhythm stops."""
+    rc, out, s = _walk(tmp_path, "--duration", "2.5", "--no-reflex",
+                       "--at", "1.0:*HipPitch.RG.sigma_s=0.1",
+                       "--at", "1.0:*HipPitch.RG.sigma_f=5")
+    assert rc == 0
+    rec = load(out / "recording.npz")
+    k = list(rec["cpg_joint_names"]).index("LHipPitch")
+    t = rec["t"]
+    assert np.all(rec["RG_sigma_s"][t < 0.99, 2 * k] == pytest.approx(17.5))
+    assert np.all(rec["RG_sigma_s"][t > 1.01, 2 * k] == pytest.approx(0.1))
+    late = rec["RG_V"][t > 1.8, 2 * k]
+    early = rec["RG_V"][(t > 0.2) & (t < 1.0), 2 * k]
+    assert np.ptp(late) < 0.2 * np.ptp(early)
+
+
+# ------------------------------------------------------------- analyses
+def test_landings_ignore_chatter():
+    t = np.arange(0, 2, 0.01)
+    contact = np.ones((len(t), 2), bool)
+    contact[(t > 0.2) & (t < 0.5), 0] = False     # a real swing
+    contact[(t > 0.9) & (t < 0.92), 0] = False    # 20 ms chatter
+    contact[(t > 1.0) & (t < 1.3), 1] = False
+    out = landings(t, contact)
+    assert [f for _, f in out] == [0, 1]
+    assert out[0][0] == pytest.approx(0.5, abs=0.011)
+
+
+def test_gait_summary_on_a_slope_measures_along_it():
+    t = np.arange(0, 10, 0.01)
+    a = math.radians(11)
+    s = 0.1 * t
+    com = np.stack([s * math.cos(a), 0.01 * t, s * math.sin(a) + 0.25], axis=1)
+    rpy = np.zeros((len(t), 3))
+    contact = np.ones((len(t), 2), bool)
+    g = gait_summary(t, com, rpy, contact, slope_deg=11.0)
+    assert g["distance_m"] == pytest.approx(0.999, abs=0.002)
+    assert g["mean_speed_mps"] == pytest.approx(0.1, abs=0.001)
+    assert g["lateral_drift_m"] == pytest.approx(0.0999, abs=0.001)
+
+
+def test_poincare_finds_the_fixed_point_of_a_known_map():
+    # a decaying oscillation whose maxima follow r_{n+1} = 0.5 r_n + 0.023 (r* = 0.046)
+    r = [0.2]
+    for _ in range(40):
+        r.append(0.5 * r[-1] + 0.023)
+    dt = 0.01
+    t, theta = [], []
+    for n, peak in enumerate(r):
+        tt = np.arange(0, 0.6, dt)
+        t.append(n * 0.6 + tt)
+        theta.append(peak * np.sin(np.pi * tt / 0.6) ** 2)
+    t, theta = np.concatenate(t), np.concatenate(theta)
+    times, returns = section_returns(t, theta, window_s=0.0)
+    assert len(returns) == len(r)
+    fp = fixed_point(returns, skip_fraction=0.0)
+    assert fp["map_slope"] == pytest.approx(0.5, abs=0.02)
+    assert fp["r_star"] == pytest.approx(0.046, abs=0.002)
+
+
+# ------------------------------------------------------------- slow: the issue's claims
+@pytest.mark.slow
+def test_flat_60s(tmp_path):
+    rc, out, s = _walk(tmp_path, "--scenario", "flat", "--duration", "60")
+    assert rc == 0 and not s["fell"]
+    assert 0.07 <= s["mean_speed_mps"] <= 0.13
+    assert 0.05 <= s["step_length_m"] <= 0.09
+    assert s["lateral_drift_m"] < 0.15 * s["distance_m"]
+
+
+@pytest.mark.slow
+def test_uphill_modulation_helps(tmp_path):
+    rc, out, with_mod = _walk(tmp_path, "--scenario", "uphill", name="with")
+    rc2, out2, without = _walk(tmp_path, "--scenario", "uphill", "--no-slope-modulation",
+                               name="without")
+    assert rc == 0 and rc2 == 0
+    assert not with_mod["fell"] and with_mod["distance_m"] > 0
+    assert without["fell"] or without["distance_m"] < 0.5 * with_mod["distance_m"]
+
+
+@pytest.mark.slow
+def test_long_250s_poincare_fixed_point(tmp_path):
+    rc, out, s = _walk(tmp_path, "--scenario", "long")
+    assert rc == 0 and not s["fell"]
+    assert s["poincare"]["r_star"] is not None
+    assert abs(s["poincare"]["map_slope"]) < 1
+    assert (out / "poincare.png").exists()
+
+
+@pytest.mark.slow
+def test_push_with_reflex_stands(tmp_path):
+    rc, out, s = _walk(tmp_path, "--scenario", "push")
+    assert rc == 0
+    assert s["program_switched_at_s"] is not None and s["program_switched_at_s"] >= 9.0
+    assert s["standing_5s_after_push"]
