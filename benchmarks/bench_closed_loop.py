@@ -1,0 +1,105 @@
+"""Cost of the neural side and the coupling against the physics alone, and peak memory.
+
+1. A closed-loop ``flat`` walk (Brian2 CPG + network_operation + PyBullet) of
+   ``--duration`` s, recording the joint targets it sent.
+2. In the same process, a fresh body replaying exactly those targets, one
+   control tick at a time (``set_targets``, ``step``, ``sensors``): the physics
+   alone.
+3. The ratio of the two real-time factors (goal >= 0.75: the neural side and
+   the coupling cost at most a third more than the physics).
+4. With ``--memory``, the peak resident memory of ``mlmp walk --scenario long``
+   (250 s, with its analysis and plots) in a child process (goal < 500 MB).
+
+Run: ``python benchmarks/bench_closed_loop.py [--duration 20] [--memory]``.
+"""
+import argparse
+import json
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+import warnings
+
+
+def closed_loop(duration):
+    from mlmp_brian.closed_loop import ClosedLoop, LoopConfig
+    from mlmp_brian.network import load_network
+    spec = load_network("nao_walking")
+    loop = ClosedLoop(spec, LoopConfig(duration=duration, reflex=False))
+    try:
+        # compile the generated code before timing (first run of a fresh cache)
+        t0 = time.perf_counter()
+        loop.run()
+        wall = time.perf_counter() - t0
+        rec = loop.recorder.arrays()
+        return {"simulated_s": float(loop.body.time), "wall_s": wall,
+                "targets": rec["target"].copy(), "names": list(loop.target_names),
+                "fell_at": loop.fell_at}
+    finally:
+        loop.close()
+
+
+def physics_only(names, targets, control_dt=0.01):
+    from mlmp_brian.body import NaoBody
+    with NaoBody(control_dt=control_dt) as body:
+        t0 = time.perf_counter()
+        for row in targets:
+            body.set_targets((names, row))
+            body.step()
+            body.sensors()
+        wall = time.perf_counter() - t0
+        return {"simulated_s": float(body.time), "wall_s": wall}
+
+
+def peak_memory_long(duration=250.0, out=None):
+    """Peak RSS (MB) of ``mlmp walk --scenario long`` in a child process."""
+    with tempfile.TemporaryDirectory() as tmp:
+        tmp = out or tmp
+        cmd = [sys.executable, "-m", "mlmp_brian", "walk", "--scenario", "long",
+               "--duration", str(duration), "--out", tmp]
+        t0 = time.perf_counter()
+        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        wall = time.perf_counter() - t0
+        peak_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+        summary = None
+        try:
+            with open(f"{tmp}/summary.json") as fh:
+                summary = json.load(fh)
+        except OSError:
+            pass
+    return {"peak_rss_mb": peak_kb / 1024.0, "wall_s": wall, "returncode": proc.returncode,
+            "summary": summary and {k: summary.get(k) for k in
+                                    ("fell", "fall_time_s", "simulated_s", "distance_m",
+                                     "poincare")}}
+
+
+def main(argv=None):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--duration", type=float, default=20.0, help="flat walk (s)")
+    parser.add_argument("--memory", action="store_true",
+                        help="also measure the peak memory of a 250 s 'long' run")
+    parser.add_argument("--memory-duration", type=float, default=250.0)
+    parser.add_argument("--long-out", default=None, help="keep the long run's output here")
+    args = parser.parse_args(argv)
+    warnings.filterwarnings("ignore")
+    # warm up the compiled-code cache so that compilation is not timed
+    closed_loop(0.05)
+    cl = closed_loop(args.duration)
+    ph = physics_only(cl["names"], cl["targets"])
+    rtf_cl = cl["simulated_s"] / cl["wall_s"]
+    rtf_ph = ph["simulated_s"] / ph["wall_s"]
+    out = {"closed_loop": {"simulated_s": cl["simulated_s"], "wall_s": cl["wall_s"],
+                           "real_time_factor": rtf_cl, "fell_at_s": cl["fell_at"]},
+           "physics_only": {"simulated_s": ph["simulated_s"], "wall_s": ph["wall_s"],
+                            "real_time_factor": rtf_ph},
+           "ratio": rtf_cl / rtf_ph, "goal_ratio": 0.75}
+    if args.memory:
+        out["long_run"] = peak_memory_long(args.memory_duration, args.long_out)
+        out["goal_peak_rss_mb"] = 500
+    print(json.dumps(out, indent=2))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
