@@ -1,0 +1,261 @@
+"""Fast parameter maps: a replicated open-loop network in Brian2 C++ standalone.
+
+The Fig. 5 map is one ``build(spec, replicas=N)`` of a small circuit, run
+open-loop with the same pulses as :func:`mlmp_brian.simulate.run_network`.
+:class:`StandaloneMap` builds that network once under Brian2's
+``cpp_standalone`` device, compiles it once, and re-runs the binary with new
+per-neuron parameter values (``device.run(run_args=...)``) without recompiling.
+
+Between code generation and compilation it adds ``#pragma omp simd`` in front
+of the element-wise loops of the generated code objects (state updaters,
+``run_regularly`` operations: loops over ``_idx`` that write only ``[_idx]``
+elements) and in front of the summed-variable loops whose synapses each
+target a different neuron, and compiles with ``-fopenmp-simd`` and without
+Brian2's default ``-fno-finite-math-only``.  With both, GCC vectorises the RK4
+loop and calls glibc's SIMD ``tanh``/``exp`` (libmvec); without them it emits
+one scalar libm call per cell and stage.  Dropping ``-fno-finite-math-only``
+means the generated code may assume finite values: non-finite results are
+checked here, in Python, on the arrays read back.
+
+Only one standalone project can be active in a process (Brian2's device is
+global); building a new :class:`StandaloneMap` discards the previous one.
+The previous device is restored after the build so that runtime simulations
+(Cython) keep working in the same process.
+"""
+import os
+import re
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+from mlmp_brian.errors import InputError, SimulationFailed
+
+#: compiler flags of the fast path (Brian2's defaults minus -fno-finite-math-only)
+SIMD_FLAGS = ["-w", "-O3", "-ffast-math", "-march=native", "-std=c++11", "-fopenmp-simd"]
+
+_ELEMENTWISE_LOOP = re.compile(r"^([ \t]*)for\s*\(\s*int\s+_idx\s*=\s*0\s*;\s*_idx\s*<\s*"
+                               r"(_N|_ptr_array_\w+_N\[0\])\s*;\s*_idx\+\+\s*\)", re.M)
+_ARRAY = re.compile(r"\b_ptr_array_\w+\[")
+_ASSIGN = re.compile(r"\s*[-+*/]?=(?!=)")
+_SCATTER = re.compile(r"^_ptr_array_(\w+)__synaptic_post\[_idx\]$")
+
+
+def _writes(body):
+    """Index expressions of the array elements assigned in ``body``."""
+    for m in _ARRAY.finditer(body):
+        depth, k = 1, m.end()
+        while k < len(body) and depth:
+            depth += {"[": 1, "]": -1}.get(body[k], 0)
+            k += 1
+        if _ASSIGN.match(body, k):
+            yield body[m.end():k - 1].strip()
+
+
+def _loop_body(src, start):
+    """Text of the ``{...}`` block that follows position ``start``."""
+    i = src.index("{", start)
+    depth = 0
+    for k in range(i, len(src)):
+        if src[k] == "{":
+            depth += 1
+        elif src[k] == "}":
+            depth -= 1
+            if depth == 0:
+                return src[i:k + 1]
+    return src[i:]
+
+
+def vectorise_source(src, unique_post=()):
+    """Add ``omp simd`` to the safe ``_idx`` loops of one generated code object.
+
+    A loop is safe if every array element it writes is ``[_idx]``, or if its
+    only other write is the summed-variable scatter ``X[<syn>__synaptic_post[_idx]] +=``
+    of a synapse object listed in ``unique_post`` (no two synapses share a
+    target, so the vector lanes never collide).  Returns ``(source, n_loops)``.
+    """
+    out, pos, count = [], 0, 0
+    for m in _ELEMENTWISE_LOOP.finditer(src):
+        body = _loop_body(src, m.end())
+        safe = True
+        for index in _writes(body):
+            if index == "_idx":
+                continue
+            sc = _SCATTER.match(index)
+            if sc and sc.group(1) in unique_post:
+                continue
+            safe = False
+            break
+        if not safe:
+            continue
+        head = src[pos:m.start()]
+        lines = head.rstrip("\n").split("\n")
+        prev = lines[-1].strip() if lines else ""
+        # an OpenMP work-sharing pragma right before the loop becomes 'for simd'
+        k = len(lines) - 1
+        while k >= 0 and not lines[k].strip():
+            k -= 1
+        prev = lines[k].strip() if k >= 0 else ""
+        if prev.startswith("#pragma omp") and re.search(r"\bfor\b", prev):
+            lines[k] = re.sub(r"\bfor\b", "for simd", lines[k], count=1)
+            out.append("\n".join(lines) + "\n")
+        else:
+            out.append(head + f"{m.group(1)}#pragma omp simd\n")
+        pos = m.start()
+        count += 1
+    out.append(src[pos:])
+    return "".join(out), count
+
+
+def _energy_op(joint):
+    return joint.run_regularly("energy += (angle - angle_prev)**2 / dt\nangle_prev = angle",
+                               dt=joint.clock.dt, when="end", name=f"{joint.name}_energy")
+
+
+class StandaloneMap:
+    """A replicated open-loop network compiled once in C++ standalone.
+
+    Parameters
+    ----------
+    network : str or NetworkSpec
+        Network file name (``"one_joint"``) or a loaded spec.
+    replicas : int
+        Number of copies of the circuit (one per map point).
+    duration : float
+        Model time of every run (s).
+    pulses : sequence of Pulse
+        Stimulus of every run (as :func:`mlmp_brian.simulate.run_network`).
+    parameters : dict, optional
+        ``{"POP.name": values}`` set before the build (first-run values); the
+        same keys may be given new values in :meth:`run`.
+    record : sequence of "POP.var", optional
+        Variables sampled every ``record_dt`` seconds for every neuron.
+    threads : int
+        OpenMP threads of the generated code (0: single-threaded, Brian2's default).
+    simd : bool
+        Add the vectorisation pragmas and flags (False: Brian2's defaults).
+    directory : str, optional
+        Project directory (default: a new temporary directory).
+    """
+
+    def __init__(self, network, replicas, duration, pulses, parameters=None, record=(),
+                 record_dt=None, threads=0, simd=True, compiler_flags=None, directory=None):
+        from brian2 import Network, StateMonitor, prefs, second, set_device
+        from brian2.devices import all_devices, get_device, reset_device
+        from mlmp_brian.network import build, load_network
+        from mlmp_brian.simulate import attach_stimulus
+        spec = load_network(network) if isinstance(network, (str, Path)) else network
+        self.duration = float(duration)
+        self.directory = directory or tempfile.mkdtemp(prefix="mlmp_standalone_")
+        self.timings = {}
+        self.simd = simd
+        self.vectorised = {}
+        previous = get_device()
+        dev = all_devices["cpp_standalone"]
+        if dev.has_been_run or dev.networks:
+            dev.reinit()
+        old_flags = prefs.codegen.cpp.extra_compile_args_gcc
+        old_threads = prefs.devices.cpp_standalone.openmp_threads
+        set_device("cpp_standalone", build_on_run=False)
+        self.device = dev
+        try:
+            if simd or compiler_flags:
+                prefs.codegen.cpp.extra_compile_args_gcc = list(compiler_flags or SIMD_FLAGS)
+            prefs.devices.cpp_standalone.openmp_threads = int(threads)
+            t0 = time.perf_counter()
+            cpg = build(spec, replicas=replicas)
+            self.cpg = cpg
+            self._keys = {}
+            for key, values in (parameters or {}).items():
+                pop, name = self._split(key)
+                cpg.set_parameter(pop, name, values)
+            dt = float(cpg.spec.dt / second)
+            joint = cpg.groups["JOINT"]
+            ops = [attach_stimulus(cpg.groups["RG"], list(pulses), duration, dt), _energy_op(joint)]
+            self.monitors = {}
+            for key in record:
+                pop, var = self._split(key, param=False)
+                self.monitors[key] = StateMonitor(cpg.groups[pop], var, record=True,
+                                                  dt=(record_dt or dt) * second,
+                                                  name=f"mon_{pop.lower()}_{var}")
+            net = Network(*cpg.objects, *ops, *self.monitors.values())
+            net.run(duration * second, namespace={})
+            dev.build(directory=self.directory, compile=False, run=False)
+            # summed variables whose synapses all target different neurons
+            unique = {s.name for s in cpg.synapses.values() if self._unique_targets(s.name)}
+            t1 = time.perf_counter()
+            if simd:
+                for f in sorted(Path(self.directory, "code_objects").glob("*.cpp")):
+                    src, n = vectorise_source(f.read_text(), unique)
+                    if n:
+                        f.write_text(src)
+                        self.vectorised[f.stem] = n
+            from brian2.codegen.cpp_prefs import get_compiler_and_args
+            compiler, _ = get_compiler_and_args()
+            dev.compile_source(self.directory, compiler, False, False)
+            t2 = time.perf_counter()
+        finally:
+            prefs.codegen.cpp.extra_compile_args_gcc = old_flags
+            prefs.devices.cpp_standalone.openmp_threads = old_threads
+            if previous is not dev:
+                reset_device(previous)
+        self.timings.update(generate_s=t1 - t0, compile_s=t2 - t1)
+
+    def _split(self, key, param=True):
+        parts = key.split(".")
+        if len(parts) != 2:
+            raise InputError("expected POP.name", "parameters", key)
+        pop, name = parts
+        if pop not in self.cpg.groups:
+            raise InputError(f"unknown population {pop!r}", "parameters", key)
+        if param and name not in self.cpg.spec.models[pop].parameters:
+            raise InputError(f"unknown parameter {name!r} of {pop}", "parameters", key)
+        if not param and name not in self.cpg.groups[pop].variables:
+            raise InputError(f"population {pop} has no variable {name!r}", "record", key)
+        return pop, name
+
+    def _unique_targets(self, name):
+        """True if no two synapses of ``name`` share a target.
+
+        Read from the target indices the generated project stores for the one
+        ``connect(i=..., j=...)`` call of the builder; anything else (several
+        connect calls, no file) counts as not unique.
+        """
+        d = Path(self.directory)
+        creators = list((d / "code_objects").glob(f"{name}_synapses_create_array_codeobject*.cpp"))
+        f = d / "static_arrays" / f"_static_array__array_{name}_targets"
+        if len(creators) != 1 or not f.is_file():
+            return False
+        targets = np.fromfile(f, dtype=np.int32)
+        return len(targets) > 0 and len(np.unique(targets)) == len(targets)
+
+    def run(self, parameters=None):
+        """Run the compiled binary; ``parameters`` = ``{"POP.name": values}``.
+
+        Returns a dict: ``energy`` (per joint, eq. 14), ``run_s`` (wall time of
+        the binary), and ``t`` plus one array (samples, neurons) per recorded
+        variable.
+        """
+        from brian2 import second
+        args = {}
+        for key, values in (parameters or {}).items():
+            pop, name = self._split(key)
+            view = getattr(self.cpg.groups[pop], name)
+            n = len(self.cpg.groups[pop])
+            args[view] = np.broadcast_to(np.asarray(values, dtype=float), (n,)).copy()
+        a = time.perf_counter()
+        self.device.run(directory=self.directory, with_output=False, run_args=args)
+        elapsed = time.perf_counter() - a
+        out = {"run_s": elapsed,
+               "energy": np.asarray(self.cpg.groups["JOINT"].energy[:] * second)}
+        t = None
+        for key, mon in self.monitors.items():
+            var = key.split(".")[1]
+            out[key] = np.asarray(getattr(mon, var)).T
+            t = np.asarray(mon.t / second)
+        out["t"] = t
+        for key, values in out.items():
+            if isinstance(values, np.ndarray) and not np.all(np.isfinite(values)):
+                raise SimulationFailed(f"non-finite values in {key}")
+        return out
