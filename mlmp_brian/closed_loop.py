@@ -487,8 +487,8 @@ class ClosedLoop:
         if not (np.all(np.isfinite(s.q)) and np.all(np.isfinite(s.com))):
             self._fail("non-finite values in the body state", t)
             return
-        if np.linalg.norm(s.com[:2] - self.first.com[:2]) > MAX_DISTANCE or \
-                np.linalg.norm(body._v_prev) > MAX_SPEED:
+        speed = np.linalg.norm(s.base_position - self.last.base_position) / cfg.control_dt
+        if np.linalg.norm(s.com[:2] - self.first.com[:2]) > MAX_DISTANCE or speed > MAX_SPEED:
             self._fail("the body exploded (torso speed or distance out of bounds)", t)
             return
         self._write_sensors(s)
