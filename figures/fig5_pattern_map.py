@@ -66,18 +66,37 @@ def classify(t, angle, t_pulse=PULSE[:2]):
     return cls, {"swing_late": swing_late, "offset": offset, "reversals": reversals}
 
 
-def compute(n=50, duration=20.0, record_dt=0.01):
-    """Simulate the n x n map in one build; return classes, energies and grids."""
+def compute(n=50, duration=20.0, record_dt=0.01, engine="runtime", threads=0):
+    """Simulate the n x n map in one build; return classes, energies and grids.
+
+    ``engine="runtime"`` (default) runs the build with the Brian2 runtime
+    target of :mod:`mlmp_brian.engine`; ``engine="standalone"`` compiles the
+    same build once with :class:`mlmp_brian.fastmap.StandaloneMap` (C++
+    standalone, vectorised loops; same energies within 1e-6 relative, see
+    tests/test_fastmap.py), which is faster for large maps but pays a
+    compilation of about a minute.
+    """
     from mlmp_brian.network import build, load_network
     from mlmp_brian.simulate import antiphase_pulses, run_network
     common.setup()
     grid = np.linspace(0.0, 5.0, n)
     ss, sf = np.meshgrid(grid, grid, indexing="ij")     # rows sigma_s, columns sigma_f
-    cpg = build(load_network("one_joint"), replicas=n * n)
-    cpg.set_parameter("RG", "sigma_s", np.repeat(ss.ravel(), 2))
-    cpg.set_parameter("RG", "sigma_f", np.repeat(sf.ravel(), 2))
-    out = run_network(cpg, duration, antiphase_pulses(*PULSE),
-                      record=[("JOINT", "angle"), ("JOINT", "energy")], record_dt=record_dt)
+    params = {"RG.sigma_s": np.repeat(ss.ravel(), 2), "RG.sigma_f": np.repeat(sf.ravel(), 2)}
+    if engine == "standalone":
+        from mlmp_brian.fastmap import StandaloneMap
+        fm = StandaloneMap("one_joint", n * n, duration, antiphase_pulses(*PULSE), params,
+                           record=["JOINT.angle", "JOINT.energy"], record_dt=record_dt,
+                           threads=threads)
+        out = fm.run()
+    elif engine == "runtime":
+        cpg = build(load_network("one_joint"), replicas=n * n)
+        for key, values in params.items():
+            cpg.set_parameter(*key.split("."), values)
+        out = run_network(cpg, duration, antiphase_pulses(*PULSE),
+                          record=[("JOINT", "angle"), ("JOINT", "energy")],
+                          record_dt=record_dt)
+    else:
+        raise ValueError(f"unknown engine {engine!r}; expected 'runtime' or 'standalone'")
     t = out["t"]
     cls, feats = classify(t, out["JOINT.angle"])
     e_series = out["JOINT.energy"]
