@@ -93,7 +93,7 @@ def gait_summary(t, com, torso_rpy, contact, slope_deg=0.0, fall_time_s=None):
     yaw = np.unwrap(np.asarray(torso_rpy, dtype=float)[:end + 1, 2])
     heading = math.degrees(yaw[-1] - yaw[0])
     duration = float(t[end] - t[0]) + float(t[1] - t[0])
-    steps = [x for x in landings(t[:end + 1], np.asarray(contact)[:end + 1])]
+    steps = landings(t[:end + 1], np.asarray(contact)[:end + 1])
     n = len(steps)
     return {
         "distance_m": distance,

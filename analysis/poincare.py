@@ -35,8 +35,8 @@ def section_returns(t, theta, window_s=0.08, min_gap_s=None):
     window_s : float
         Smoothing window (s) against contact jitter before differentiating.
     min_gap_s : float, optional
-        Minimum time between two crossings (s); default a quarter of the median
-        gap between the raw crossings... 0.15 s when there are too few.
+        Minimum time between two crossings (s), default 0.15 s (well under half
+        the ~0.75 s gait cycle); of crossings closer than that the highest is kept.
 
     Returns
     -------
