@@ -11,10 +11,19 @@ Each runtime runs in its own subprocess:
 - ``cython``: the package as ``mlmp figure fig5`` runs it (Brian2 runtime, Cython);
 - ``standalone``: the same build under Brian2 ``cpp_standalone``; compiled once,
   then re-run with new sigma values through ``device.run(run_args=...)``
-  (steady state = a re-run, no compilation).
+  (steady state = a re-run, no compilation), Brian2's default code and flags;
+- ``fast``: the package's fast path, :class:`mlmp_brian.fastmap.StandaloneMap`
+  (the same standalone build with ``omp simd`` on the safe element-wise loops,
+  ``-fopenmp-simd``, no ``-fno-finite-math-only``: GCC vectorises tanh/exp);
+- ``paired`` (default): the fast path and the NumPy loop alternately in ONE
+  process, ``--repeat`` pairs, so that both see the same machine load; prints
+  the median ratio and its spread and checks the mean energies agree.
 
-Usage: ``python benchmarks/bench_fig5_map.py [--n 100] [--duration 20] [--threads 0]``.
+Usage: ``python benchmarks/bench_fig5_map.py [--n 100] [--duration 20] [--threads 0]
+[--repeat 3] [--runtimes paired,cython,standalone]``.
 Prints one line per runtime, the ratios package/numpy, and a JSON line.
+``--threads`` is the OpenMP thread count of the standalone code (0 = one
+thread); the NumPy loop is always single-threaded.
 """
 import argparse
 import json
@@ -115,27 +124,47 @@ def run_cython(n, duration):
             "energy_mean": float(np.mean(out["energy"]))}
 
 
-def run_standalone(n, duration, threads):
-    from brian2 import device, prefs, second, set_device
-    set_device("cpp_standalone", build_on_run=False)
-    if threads:
-        prefs.devices.cpp_standalone.openmp_threads = threads
-    cpg, net = _package_network(n, duration)
-    net.run(duration * second, namespace={})
-    out_dir = tempfile.mkdtemp(prefix="bench_standalone_")
-    t0 = time.perf_counter()
-    device.build(directory=out_dir, compile=True, run=False)
-    t1 = time.perf_counter()
-    rg = cpg.groups["RG"]
+def _standalone(n, duration, threads, simd):
+    from mlmp_brian.fastmap import StandaloneMap
+    from mlmp_brian.simulate import antiphase_pulses
     ss, sf = grid(n)
-    times = []
-    for rep in range(2):       # re-runs with new arguments, no recompilation
-        a = time.perf_counter()
-        device.run(run_args={rg.sigma_s: np.repeat(ss, 2), rg.sigma_f: np.repeat(sf, 2)})
-        times.append(time.perf_counter() - a)
-    energy = np.asarray(cpg.groups["JOINT"].energy[:] * second)
-    return {"runtime": "standalone", "threads": threads, "compile_s": t1 - t0,
-            "run_s": min(times), "runs_s": times, "energy_mean": float(energy.mean())}
+    params = {"RG.sigma_s": np.repeat(ss, 2), "RG.sigma_f": np.repeat(sf, 2)}
+    t0 = time.perf_counter()
+    fm = StandaloneMap("one_joint", n * n, duration, antiphase_pulses(*PULSE), params,
+                       threads=threads, simd=simd)
+    return fm, params, time.perf_counter() - t0
+
+
+def run_standalone(n, duration, threads, repeat, simd=False):
+    """Brian2 cpp_standalone; compiled once, re-run ``repeat`` times via run_args."""
+    fm, params, build_s = _standalone(n, duration, threads, simd)
+    times, out = [], None
+    for rep in range(repeat):
+        out = fm.run(params)
+        times.append(out["run_s"])
+    return {"runtime": "fast" if simd else "standalone", "threads": threads,
+            "build_s": build_s, "run_s": min(times), "runs_s": times,
+            "energy_mean": float(out["energy"].mean())}
+
+
+def run_paired(n, duration, threads, repeat):
+    """The fast path (mlmp_brian.fastmap) and the NumPy loop alternately, same process."""
+    fm, params, build_s = _standalone(n, duration, threads, True)
+    pairs = []
+    for rep in range(repeat):
+        out = fm.run(params)
+        ref = run_numpy(n, duration)
+        pairs.append({"fast_s": out["run_s"], "numpy_s": ref["run_s"],
+                      "ratio": out["run_s"] / ref["run_s"]})
+    e_fast, e_np = float(out["energy"].mean()), ref["energy_mean"]
+    ratios = [p["ratio"] for p in pairs]
+    return {"runtime": "paired", "threads": threads, "build_s": build_s,
+            "vectorised_code_objects": sorted(fm.vectorised),
+            "run_s": min(p["fast_s"] for p in pairs), "numpy_s": [p["numpy_s"] for p in pairs],
+            "fast_s": [p["fast_s"] for p in pairs], "ratios": ratios,
+            "ratio_median": float(np.median(ratios)), "ratio_min": min(ratios),
+            "ratio_max": max(ratios), "energy_mean": e_fast, "energy_mean_numpy": e_np,
+            "energy_rel_diff": abs(e_fast - e_np) / abs(e_np)}
 
 
 def _child(args):
@@ -143,8 +172,12 @@ def _child(args):
         res = run_numpy(args.n, args.duration)
     elif args.child == "cython":
         res = run_cython(args.n, args.duration)
+    elif args.child == "standalone":
+        res = run_standalone(args.n, args.duration, args.threads, args.repeat)
+    elif args.child == "fast":
+        res = run_standalone(args.n, args.duration, args.threads, args.repeat, simd=True)
     else:
-        res = run_standalone(args.n, args.duration, args.threads)
+        res = run_paired(args.n, args.duration, args.threads, args.repeat)
     print("RESULT " + json.dumps(res))
 
 
@@ -153,7 +186,9 @@ def main():
     p.add_argument("--n", type=int, default=100, help="map side (n x n circuits)")
     p.add_argument("--duration", type=float, default=20.0, help="model time (s)")
     p.add_argument("--threads", type=int, default=0, help="OpenMP threads for standalone")
-    p.add_argument("--runtimes", default="numpy,cython,standalone")
+    p.add_argument("--repeat", type=int, default=3, help="re-runs of the compiled binaries")
+    p.add_argument("--runtimes", default="paired",
+                   help="comma list of paired, numpy, fast, standalone, cython")
     p.add_argument("--child", help=argparse.SUPPRESS)
     args = p.parse_args()
     if args.child:
@@ -161,7 +196,8 @@ def main():
     results = {}
     for rt in args.runtimes.split(","):
         cmd = [sys.executable, __file__, "--child", rt, "--n", str(args.n),
-               "--duration", str(args.duration), "--threads", str(args.threads)]
+               "--duration", str(args.duration), "--threads", str(args.threads),
+               "--repeat", str(args.repeat)]
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=tempfile.gettempdir())
         line = [ln for ln in proc.stdout.splitlines() if ln.startswith("RESULT ")]
         if proc.returncode or not line:
@@ -170,12 +206,19 @@ def main():
         results[rt] = json.loads(line[0][7:])
         print(f"{rt:10s} run {results[rt]['run_s']:8.2f} s   "
               + "  ".join(f"{k} {v:.2f}" for k, v in results[rt].items()
-                          if k.endswith("_s") and k != "run_s")
+                          if k.endswith("_s") and k != "run_s" and not isinstance(v, list))
               + f"   mean energy {results[rt]['energy_mean']:.3f}")
     summary = {"n": args.n, "duration_s": args.duration, "cpus": os.cpu_count(),
                "results": results}
+    if "paired" in results:
+        r = results["paired"]
+        summary["ratio_fast_over_numpy"] = r["ratio_median"]
+        print(f"ratio fast/numpy (same process, alternating) = {r['ratio_median']:.3f} median"
+              f" over {len(r['ratios'])} pairs [{r['ratio_min']:.3f}, {r['ratio_max']:.3f}];"
+              f" {r['threads'] or 1} thread(s) vs NumPy 1 thread;"
+              f" mean energy rel. difference {r['energy_rel_diff']:.2e}")
     if "numpy" in results:
-        for rt in ("cython", "standalone"):
+        for rt in ("cython", "standalone", "fast"):
             if rt in results:
                 summary[f"ratio_{rt}_over_numpy"] = results[rt]["run_s"] / results["numpy"]["run_s"]
                 print(f"ratio {rt}/numpy = {summary[f'ratio_{rt}_over_numpy']:.3f}")
