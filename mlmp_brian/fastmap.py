@@ -22,7 +22,6 @@ global); building a new :class:`StandaloneMap` discards the previous one.
 The previous device is restored after the build so that runtime simulations
 (Cython) keep working in the same process.
 """
-import os
 import re
 import tempfile
 import time
@@ -91,7 +90,6 @@ def vectorise_source(src, unique_post=()):
             continue
         head = src[pos:m.start()]
         lines = head.rstrip("\n").split("\n")
-        prev = lines[-1].strip() if lines else ""
         # an OpenMP work-sharing pragma right before the loop becomes 'for simd'
         k = len(lines) - 1
         while k >= 0 and not lines[k].strip():
