@@ -22,6 +22,7 @@ setup(
     python_requires=">=3.11,<3.13",
     packages=[
         "mlmp_brian",
+        "mlmp_brian.commands",
         "mlmp_brian.analysis",
         "mlmp_brian.figures",
         "mlmp_brian.networks",

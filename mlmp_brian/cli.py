@@ -32,13 +32,7 @@ def build_parser():
     parser.add_argument("--version", action="version", version=f"mlmp-brian {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)
     for name in COMMANDS:
-        try:
-            module = importlib.import_module(f"mlmp_brian.commands.{name}")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"mlmp_brian.commands.{name}":
-                continue  # command not part of this build
-            raise
-        module.register(sub)
+        importlib.import_module(f"mlmp_brian.commands.{name}").register(sub)
     return parser
 
 

@@ -27,3 +27,22 @@ def test_subpackages_importable_under_mlmp_brian():
     import mlmp_brian.figures
     assert Path(mlmp_brian.analysis.__file__).parent.name in ("analysis",)
     assert mlmp_brian.__version__
+
+
+def test_installed_python_modules_match_checkout():
+    """Every module of the checkout's mlmp_brian/ (commands included) is installed."""
+    pkg = Path(mlmp_brian.__file__).resolve().parent
+    src = CHECKOUT / "mlmp_brian"
+    if not src.is_dir():
+        pytest.skip("needs the source checkout")
+    expected = sorted(str(p.relative_to(src)) for p in src.rglob("*.py"))
+    assert sorted(str(p.relative_to(pkg)) for p in pkg.rglob("*.py")
+                  if p.parts[len(pkg.parts)] not in ("analysis", "figures", "networks", "robot")
+                  ) == expected
+
+
+def test_cli_lists_every_command():
+    from mlmp_brian.cli import COMMANDS, build_parser
+    text = build_parser().format_help()
+    for name in COMMANDS:
+        assert name in text
