@@ -4,15 +4,37 @@ import sys
 from pathlib import Path
 
 import pytest
+from dataclasses import dataclass
 
+from mlmp_brian.cli import main
 from mlmp_brian.resources import networks_dir
 
 ONE_JOINT = (networks_dir() / "one_joint.toml").read_text()
 
 
-def mlmp(*args, cwd=None):
+@dataclass
+class Result:
+    returncode: int
+    stdout: str
+    stderr: str
+
+
+@pytest.fixture
+def mlmp(capsys):
+    """Run the ``mlmp`` command in this process (as the console script does)."""
+    def run(*args):
+        try:
+            code = main(list(args))
+        except SystemExit as exc:      # argparse's own errors
+            code = exc.code
+        out, err = capsys.readouterr()
+        return Result(code, out, err)
+    return run
+
+
+def mlmp_subprocess(*args):
     return subprocess.run([sys.executable, "-m", "mlmp_brian", *args], capture_output=True,
-                          text=True, cwd=cwd, timeout=300)
+                          text=True, timeout=300)
 
 
 def write_network(tmp_path, text, name="net.toml"):
@@ -30,32 +52,32 @@ def check_error(res, *needles):
     return err[0]
 
 
-def test_unknown_key_in_network_file(tmp_path):
+def test_unknown_key_in_network_file(tmp_path, mlmp):
     p = write_network(tmp_path, ONE_JOINT.replace("M = 5 ", "M = 5\ngain = 3 "))
     check_error(mlmp("network", "check", str(p)), str(p), "joints.joint.gain", "unknown key")
 
 
-def test_unknown_top_level_section(tmp_path):
+def test_unknown_top_level_section(tmp_path, mlmp):
     p = write_network(tmp_path, ONE_JOINT + "\n[extras]\nx = 1\n")
     check_error(mlmp("network", "check", str(p)), str(p), "extras")
 
 
-def test_parameter_with_wrong_unit(tmp_path):
+def test_parameter_with_wrong_unit(tmp_path, mlmp):
     p = write_network(tmp_path, ONE_JOINT.replace('tau_m = "0.1 second"', 'tau_m = "0.1 mV"'))
     check_error(mlmp("network", "check", str(p)), str(p), "parameters.RG.tau_m", "second")
 
 
-def test_parameter_without_unit_in_file_is_ambiguous(tmp_path):
+def test_parameter_without_unit_in_file_is_ambiguous(tmp_path, mlmp):
     p = write_network(tmp_path, ONE_JOINT.replace('tau_m = "0.1 second"', "tau_m = 50"))
     check_error(mlmp("network", "check", str(p)), "parameters.RG.tau_m", "wrong unit")
 
 
-def test_unknown_parameter(tmp_path):
+def test_unknown_parameter(tmp_path, mlmp):
     p = write_network(tmp_path, ONE_JOINT.replace("sigma_f = 1.5", "sigma_ff = 1.5"))
     check_error(mlmp("network", "check", str(p)), "parameters.RG.sigma_ff", "unknown parameter")
 
 
-def test_equation_that_does_not_parse(tmp_path):
+def test_equation_that_does_not_parse(tmp_path, mlmp):
     eqs = (networks_dir() / "equations" / "rowat_selverston.eqs").read_text()
     broken = eqs.replace("dq/dt = (-q + q_inf) / tau_s : 1", "dq/dt = (-q + q_inf / tau_s : 1")
     assert broken != eqs
@@ -67,7 +89,7 @@ def test_equation_that_does_not_parse(tmp_path):
     assert f"line {lineno}" in msg
 
 
-def test_equation_with_undeclared_name(tmp_path):
+def test_equation_with_undeclared_name(tmp_path, mlmp):
     eqs = (networks_dir() / "equations" / "rowat_selverston.eqs").read_text()
     (tmp_path / "undeclared.eqs").write_text(eqs.replace("/ tau_s : 1", "/ tau_slow : 1"))
     p = write_network(tmp_path, ONE_JOINT.replace('RG = "rowat_selverston"',
@@ -75,34 +97,40 @@ def test_equation_with_undeclared_name(tmp_path):
     check_error(mlmp("network", "check", str(p), "--build"), "undeclared.eqs", "tau_slow")
 
 
-def test_missing_equation_file(tmp_path):
+def test_missing_equation_file(tmp_path, mlmp):
     p = write_network(tmp_path, ONE_JOINT.replace('RG = "rowat_selverston"', 'RG = "nowhere.eqs"'))
     check_error(mlmp("network", "check", str(p)), str(p), "populations.RG", "nowhere.eqs",
                 "not found")
 
 
-def test_malformed_toml(tmp_path):
+def test_malformed_toml(tmp_path, mlmp):
     p = write_network(tmp_path, ONE_JOINT.replace("[joints.joint]", "[joints.joint"))
     check_error(mlmp("network", "check", str(p)), str(p), "not valid TOML")
 
 
-def test_cell_unknown_parameter_and_wrong_unit():
+def test_cell_unknown_parameter_and_wrong_unit(mlmp):
     check_error(mlmp("cell", "--param", "sigma_x=1", "--duration", "1"), "sigma_x",
                 "unknown parameter")
     check_error(mlmp("cell", "--param", "tau_m=5 mV", "--duration", "1"), "tau_m", "second")
     check_error(mlmp("cell", "--pulse", "1:0.5:1", "--duration", "1"), "--pulse")
 
 
-def test_every_command_has_help():
-    res = mlmp("--help")
+def test_exit_status_2_from_the_console_command():
+    res = mlmp_subprocess("cell", "--param", "sigma_x=1", "--duration", "1")
+    check_error(res, "sigma_x", "unknown parameter")
+
+
+def test_every_command_has_help(mlmp):
+    res = mlmp_subprocess("--help")
     assert res.returncode == 0
     for cmd in ("cell", "network"):
         assert cmd in res.stdout
         sub = mlmp(cmd, "--help")
+        assert sub.returncode == 0, sub.stderr
         assert sub.returncode == 0 and "usage" in sub.stdout
 
 
-def test_cell_writes_trace_and_summary(tmp_path):
+def test_cell_writes_trace_and_summary(tmp_path, mlmp):
     import json
     out = tmp_path / "trace.csv"
     res = mlmp("cell", "--param", "sigma_s=4.6", "--param", "sigma_f=1.5", "--param",
