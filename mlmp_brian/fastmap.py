@@ -135,10 +135,13 @@ class StandaloneMap:
         Add the vectorisation pragmas and flags (False: Brian2's defaults).
     directory : str, optional
         Project directory (default: a new temporary directory).
+    profile : bool
+        Time every code object (``brian2.profiling_summary(self.network)`` after a run).
     """
 
     def __init__(self, network, replicas, duration, pulses, parameters=None, record=(),
-                 record_dt=None, threads=0, simd=True, compiler_flags=None, directory=None):
+                 record_dt=None, threads=0, simd=True, compiler_flags=None, directory=None,
+                 profile=False):
         from brian2 import Network, StateMonitor, prefs, second, set_device
         from brian2.devices import all_devices, get_device, reset_device
         from mlmp_brian.network import build, load_network
@@ -178,7 +181,8 @@ class StandaloneMap:
                                                   dt=(record_dt or dt) * second,
                                                   name=f"mon_{pop.lower()}_{var}")
             net = Network(*cpg.objects, *ops, *self.monitors.values())
-            net.run(duration * second, namespace={})
+            net.run(duration * second, namespace={}, profile=profile)
+            self.network = net
             dev.build(directory=self.directory, compile=False, run=False)
             # summed variables whose synapses all target different neurons
             unique = {s.name for s in cpg.synapses.values() if self._unique_targets(s.name)}
