@@ -46,8 +46,15 @@ def parse_pulse(text, channel=0):
 
 
 def stimulus_array(pulses, duration, dt, n_channels=2):
-    """Values of the stimulus ``TimedArray``: shape (steps, channels)."""
-    steps = int(math.ceil(duration / dt)) + 1
+    """Values of the stimulus ``TimedArray``: shape (steps, channels).
+
+    The array ends one step after the last pulse (a ``TimedArray`` keeps its last
+    value, zero, beyond its end), so its size, which Brian2 compiles into the code,
+    depends on the pulses and not on the run's duration: runs of any length share
+    one compiled code object.
+    """
+    horizon = max((p.end for p in pulses), default=0.0)
+    steps = int(math.ceil(horizon / dt)) + 2
     values = np.zeros((steps, n_channels))
     t = np.arange(steps) * dt
     for p in pulses:

@@ -515,7 +515,20 @@ def execute_run(job):
         tmp = out / "runs" / f".tmp-{job['name']}-{uuid.uuid4().hex[:8]}"
         tmp.mkdir(parents=True)
         status, reason, summary = "done", None, {}
-        if job["isolation"] == "process":
+        task = get_task(job["task"])
+        if job["isolation"] == "process" and getattr(task, "own_process", False):
+            # the task runs in its own child already (mlmp walk): start it from here
+            # rather than from a second child process (that costs an interpreter start)
+            env = dict(os.environ, MLMP_BRIAN_CACHE=str(cache))
+            try:
+                summary = task.run(job["base"], job["params"], job["seed"], tmp, env=env,
+                                   timeout=job["timeout_s"] or None,
+                                   preexec_fn=_die_with_parent)
+            except subprocess.TimeoutExpired:
+                status, reason = "failed", f"timeout after {job['timeout_s']} s"
+            except Exception as exc:   # a failed run is a result, not a crash of the sweep
+                status, reason = "failed", str(exc) or type(exc).__name__
+        elif job["isolation"] == "process":
             spec_path = tmp / "run.json"
             spec_path.write_text(json.dumps({k: job[k] for k in ("task", "base", "params",
                                                                  "seed")}

@@ -209,6 +209,8 @@ class WalkTask:
     option_keys = {"scenario", "slope", "duration", "push.force", "push.duration",
                    "push.time", "push.direction"} | set(switches)
     isolation = "process"
+    #: the task starts its own child process: a sweep need not wrap it in another one
+    own_process = True
 
     def _network_for(self, scenario):
         """The network file a scenario runs, when the scenario module says so."""
@@ -313,9 +315,12 @@ class WalkTask:
             cmd += ["--push", ":".join(str(float(x)) for x in push)]
         return cmd
 
-    def run(self, base, params, seed, run_dir):
+    def run(self, base, params, seed, run_dir, env=None, timeout=None, preexec_fn=None):
+        """Run ``mlmp walk`` in a child process; ``env``, ``timeout`` (s) and
+        ``preexec_fn`` are passed to :func:`subprocess.run`."""
         cmd = self.command(base, params, seed, run_dir)
-        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                              env=env, timeout=timeout, preexec_fn=preexec_fn)
         (Path(run_dir) / "walk.log").write_text(proc.stdout + proc.stderr, encoding="utf-8")
         if proc.returncode != 0:
             raise SimulationFailed(_reason(proc.returncode, proc.stderr))

@@ -263,3 +263,33 @@ def test_scheduler_that_does_not_answer_exits_2(tmp_path, capsys):
     assert status == 2
     assert "--scheduler" in err and f"127.0.0.1:{port}" in err
     assert time.time() - t0 < 30
+
+
+def test_walk_sweep_runs_each_walk_once_and_records_a_bad_one(tmp_path):
+    """The walk task: each run is one ``mlmp walk`` child of the worker; a walk that
+    fails (here, a ground slope the body refuses) is a failed row with its reason."""
+    path = tmp_path / "walk.toml"
+    path.write_text("""
+[sweep]
+name = "walk_small"
+task = "walk"
+metrics = ["simulated_s", { name = "survived", from = "fell", invert = true }]
+[base]
+scenario = "flat"
+duration = 0.5
+[vary.list]
+slope = [0.0, 80.0]
+""")
+    out = tmp_path / "out"
+    stats = run_sweep(load_sweep(path), out, workers=2, cache_root=CACHE, progress=False,
+                      log=lambda *a: None)
+    assert stats["total"] == 2 and stats["done"] == 1 and stats["failed"] == 1
+    table = pd.read_parquet(out / "results.parquet").set_index("slope")
+    assert table.loc[0.0, "status"] == "done"
+    assert table.loc[0.0, "simulated_s"] == pytest.approx(0.5, abs=0.02)
+    assert table.loc[80.0, "status"] == "failed" and "slope" in table.loc[80.0, "reason"]
+    # one walk process per run: its log sits in the run's folder, no second wrapper's files
+    run_dirs = [d for d in (out / "runs").iterdir() if not d.name.startswith(".")]
+    assert len(run_dirs) == 2
+    for d in run_dirs:
+        assert (d / "walk.log").is_file() and not (d / "run.json").exists()
