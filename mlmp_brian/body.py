@@ -61,9 +61,6 @@ GRAVITY = 9.81
 SERVO_TIME_CONSTANT = 0.010
 #: solver iterations per physics step (fixed, for determinism and stiff contacts)
 SOLVER_ITERATIONS = 50
-#: torsional (spinning) friction of a sole contact (m): friction coefficient 1 times
-#: a contact radius of 2.5 cm (0.015 and 0.04 walked worse in the closed loop)
-SOLE_SPINNING_FRICTION = 0.025
 #: the robot has fallen if its torso origin is lower than this above the ground (m)
 FALL_HEIGHT = 0.15
 #: ... or if its torso is tilted more than this from the vertical (deg)
@@ -302,11 +299,8 @@ class NaoBody:
                                      rgbaColor=(0.55, 0.6, 0.55, 1), **kw)
         self.ground_id = p.createMultiBody(0, shape, visual, basePosition=(0, 0, 0),
                                            baseOrientation=self._ground_orientation, **kw)
-        # spinningFriction 1: Bullet multiplies the two bodies' coefficients, so the
-        # torsional friction of a contact is the foot's (set in _load_robot); every
-        # other robot link keeps 0
         p.changeDynamics(self.ground_id, -1, lateralFriction=self.friction,
-                         spinningFriction=1.0, rollingFriction=0.0, restitution=0.0, **kw)
+                         spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, **kw)
 
     def _load_robot(self, path):
         kw = self._kw
@@ -345,12 +339,6 @@ class NaoBody:
             # without friction anchors the four corner contacts of a standing sole
             # creep (about 8 mrad/s of yaw); anchors keep the stick phase sticking
             p.changeDynamics(self.robot_id, link, frictionAnchor=1, **kw)
-            # torsional friction of the sole (m: the yaw torque a contact resists is
-            # this times its normal force, about mu times a 2.5 cm contact radius).
-            # Bullet's point contacts have none by default, and the stance foot of
-            # the walking NAO spun in yaw (+37 deg in 0.25 s before a fall, -65 deg
-            # of heading in 30 s of flat walking); with it: -6 deg
-            p.changeDynamics(self.robot_id, link, spinningFriction=SOLE_SPINNING_FRICTION, **kw)
         self._fsr_maps = [_fsr_distribution(nao_model.FSR_POSITIONS[s]) for s in "LR"]
         self._hyp = (self._index["LHipYawPitch"], self._index["RHipYawPitch"])
         self._position_gain = self.physics_dt / SERVO_TIME_CONSTANT
