@@ -118,3 +118,14 @@ def summarize(trace, output="V"):
     for var in (list(m.state) or [output]):
         s[f"final_{var}"] = round(float(trace[var][-1, 0]), 6)
     return s
+
+
+def write_trace(trace, path):
+    """Write a cell trace as CSV: ``t`` (s) and the model's state variables, atomically."""
+    from mlmp_brian.provenance import atomic_path
+    m = trace["model"]
+    cols = ["t"] + (list(m.state) or [m.output])
+    data = np.column_stack([trace["t"]] + [trace[v][:, 0] for v in cols[1:]])
+    with atomic_path(path) as tmp:
+        np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="", fmt="%.9g")
+    return path

@@ -106,22 +106,16 @@ class CellTask:
         return {"period_s", "amplitude", "duration_s"} | {f"final_{v}" for v in state}
 
     def run(self, base, params, seed, run_dir):
-        import numpy as np
         from brian2 import seed as brian_seed
-        from mlmp_brian.single_cell import simulate_cell, summarize
+        from mlmp_brian.single_cell import simulate_cell, summarize, write_trace
         brian_seed(seed)
         values = dict(base.get("params", {}), **params)
         trace = simulate_cell(values, float(base.get("duration", 30.0)),
                               _pulses(base.get("pulses", ["1.0:1.08:1.0"]), "base", "pulses"),
                               model=base.get("model", "rowat_selverston"),
                               dt=float(base.get("dt", 0.001)), method=base.get("method", "rk4"))
-        model = trace["model"]
-        summary = summarize(trace, model.output)
-        cols = ["t"] + (list(model.state) or [model.output])
-        data = np.column_stack([trace["t"]] + [trace[v][:, 0] for v in cols[1:]])
-        np.savetxt(Path(run_dir) / "trace.csv", data, delimiter=",", header=",".join(cols),
-                   comments="", fmt="%.9g")
-        return summary
+        write_trace(trace, Path(run_dir) / "trace.csv")
+        return summarize(trace, trace["model"].output)
 
 
 class NetworkTask:

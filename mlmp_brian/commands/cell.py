@@ -47,11 +47,10 @@ def parse_assignments(items, source):
 
 
 def run(args):
-    import numpy as np
     from mlmp_brian.errors import InputError
-    from mlmp_brian.provenance import atomic_path, dumps_line, write_json, provenance
+    from mlmp_brian.provenance import dumps_line, write_json, provenance
     from mlmp_brian.simulate import parse_pulse
-    from mlmp_brian.single_cell import simulate_cell, summarize
+    from mlmp_brian.single_cell import simulate_cell, summarize, write_trace
     if args.duration <= 0 or args.dt <= 0 or args.dt >= args.duration:
         raise InputError("expected 0 < dt < duration", "--duration/--dt")
     params = parse_assignments(args.param, "--param")
@@ -61,11 +60,7 @@ def run(args):
     m = trace["model"]
     summary = summarize(trace, m.output)
     if args.out:
-        cols = ["t"] + [v for v in (list(m.state) or [m.output])]
-        data = np.column_stack([trace["t"]] + [trace[v][:, 0] for v in cols[1:]])
-        with atomic_path(args.out) as tmp:
-            np.savetxt(tmp, data, delimiter=",", header=",".join(cols), comments="",
-                       fmt="%.9g")
+        write_trace(trace, args.out)
         write_json(str(args.out) + ".json", dict(summary=summary, **provenance(
             seed=None, parameters=dict(params, pulses=args.pulse, duration=args.duration,
                                        dt=args.dt, method=args.method, model=args.model))))
