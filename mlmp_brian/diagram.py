@@ -32,7 +32,7 @@ def edges(spec):
         for src, targets in j.weights.items():
             for tgt, w in targets.items():
                 out.append(((j.name, src), (j.name, tgt), w, "table"))
-    for sj, sr, tj, tr, w in spec.couplings:
+    for sj, sr, tj, tr, w, _via in spec.couplings:
         out.append(((sj, sr), (tj, tr), w, "coupling"))
     return out
 

@@ -6,6 +6,8 @@ An equation file has three sections::
     [parameters]    name = value [unit]   # comment      (one per line)
     [ports]         output = VAR            what downstream synapses read
                     state = VAR, VAR        (optional) the state variables
+                    coupling = VAR          (optional) what RG -> RG synapses read
+                    slow_coupling = VAR     (optional) what a ``via = "slow"`` coupling reads
 
 Every parameter becomes a per-neuron ``(constant)`` variable of the group, so
 that each joint (or each cell of a parameter map) can have its own value.
@@ -21,7 +23,7 @@ from mlmp_brian.errors import InputError
 from mlmp_brian.resources import equations_dir
 
 _SECTIONS = ("equations", "parameters", "ports")
-_PORT_KEYS = ("output", "coupling", "state")
+_PORT_KEYS = ("output", "coupling", "slow_coupling", "state")
 _NUMBER = re.compile(r"^\s*([-+]?(?:\d+\.?\d*|\.\d+)(?:[eE][-+]?\d+)?)\s*(.*?)\s*$")
 _IDENT = re.compile(r"^[A-Za-z_][A-Za-z0-9_]*$")
 
@@ -139,6 +141,9 @@ class NeuronModel:
     coupling : str
         Variable read by synapses from the same population (RG -> RG); the output
         unless the file names another.
+    slow_coupling : str or None
+        Variable read by couplings declared ``via = "slow"`` (a signal that lags the
+        coupling variable, e.g. the slow current), if the file declares one.
     """
 
     name: str
@@ -148,6 +153,7 @@ class NeuronModel:
     output: str
     state: tuple = ()
     coupling: str = None
+    slow_coupling: str = None
     comments: dict = field(default_factory=dict)
 
     def full_equations(self, extra=""):
@@ -295,8 +301,12 @@ def load_model(spec, relative_to=None, referenced_from=None):
     if coupling not in eqs.names:
         raise InputError(f"coupling variable {coupling!r} is not declared in the equations",
                          path, "[ports] coupling")
+    slow = ports.get("slow_coupling", [None])[0]
+    if slow is not None and slow not in eqs.names:
+        raise InputError(f"slow coupling variable {slow!r} is not declared in the equations",
+                         path, "[ports] slow_coupling")
     return NeuronModel(path.stem, path, equations, params, output, state, coupling=coupling,
-                       comments=comments)
+                       slow_coupling=slow, comments=comments)
 
 
 #: names the builder and the driver declare for every group, besides a model's own

@@ -33,7 +33,7 @@ _NETWORK_KEYS = {"name", "description", "dt", "method"}
 _JOINT_KEYS = {"table", "M", "sign", "range", "posture", "sensors", "parameters", "nao",
                "side", "label"}
 _SENSOR_KEYS = {"signal", "kind", "alpha", "theta", "value"}
-_COUPLING_KEYS = {"source", "target", "weight"}
+_COUPLING_KEYS = {"source", "target", "weight", "via"}
 _SIGNAL = re.compile(r"^(angle(:[A-Za-z0-9_]+)?|[a-z_]+(:[A-Za-z0-9_]+)?)$")
 #: sigmoid slope so that the output changes by at least 90 % over the range (Sect. 2.5)
 SLOPE_90 = 2.0 * math.log(19.0)
@@ -78,7 +78,8 @@ class NetworkSpec:
     models: dict             # population -> NeuronModel
     parameters: dict         # population -> {param: value}
     joints: list             # of JointSpec, file order
-    couplings: list          # (source joint, source role, target joint, target role, weight)
+    couplings: list          # (source joint, source role, target joint, target role, weight,
+                             #  via: "fast" reads the coupling port, "slow" the slow_coupling)
     raw: dict
 
     @property
@@ -268,7 +269,15 @@ def load_network(name_or_path, overrides=None):
             if role not in ("RG-E", "RG-F"):
                 raise InputError(f"coupling connects RG neurons: expected RG-E or RG-F, got "
                                  f"{role!r}", path, f"{where}.{k}")
-        couplings.append((sj, sr, tj, tr, w))
+        via = c.get("via", "fast")
+        if via not in ("fast", "slow"):
+            raise InputError(f"expected via = \"fast\" (the RG model's coupling port) or "
+                             f"\"slow\" (its slow_coupling port), got {via!r}", path,
+                             f"{where}.via")
+        if via == "slow" and models["RG"].slow_coupling is None:
+            raise InputError(f"via = \"slow\" needs an RG model with a 'slow_coupling' port; "
+                             f"{models['RG'].path} declares none", path, f"{where}.via")
+        couplings.append((sj, sr, tj, tr, w, via))
 
     spec = NetworkSpec(path, net.get("name", path.stem), net.get("description", ""), dt,
                        method, models, parameters, joints, couplings, data)
@@ -463,8 +472,8 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
     # connections: (source pop, target pop) -> lists of (i, j, w)
     conns = {}
 
-    def add(src_pop, i, tgt_pop, jj, w):
-        conns.setdefault((src_pop, tgt_pop), []).append((i, jj, w))
+    def add(src_pop, i, tgt_pop, jj, w, slow=False):
+        conns.setdefault((src_pop, tgt_pop), []).append((i, jj, w, slow))
 
     sensor_index = {}
     for n, (jj, s) in enumerate(sensors):
@@ -489,10 +498,10 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
                         other = s.signal.split(":")[1] if ":" in s.signal else j.name
                         ok = r * J + spec.joint_names.index(other)
                         add("JOINT", ok, "SN", sensor_index[(jj, role)], 1.0)
-        for sj, sr, tj, tr, w in spec.couplings:
+        for sj, sr, tj, tr, w, via in spec.couplings:
             si = 2 * (r * J + spec.joint_names.index(sj)) + (0 if sr.endswith("E") else 1)
             ti = 2 * (r * J + spec.joint_names.index(tj)) + (0 if tr.endswith("E") else 1)
-            add("RG", si, "RG", ti, w)
+            add("RG", si, "RG", ti, w, slow=via == "slow")
 
     synapses = {}
     counts = {pop: np.zeros(len(g)) for pop, g in groups.items()}
@@ -507,12 +516,19 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
         ii = np.array([c[0] for c in lst], dtype=int)
         jj = np.array([c[1] for c in lst], dtype=int)
         ww = np.array([c[2] for c in lst], dtype=float)
+        slow = np.array([c[3] for c in lst], dtype=bool)
         dt = spec.dt if tp == "RG" else static_dt
-        syn = Synapses(groups[sp], groups[tp],
-                       model=f"w : 1 (constant)\n{port}_post = w * {out_var}_pre : 1 (summed)",
+        model = f"w : 1 (constant)\n{port}_post = w * {out_var}_pre : 1 (summed)"
+        if slow.any():
+            # couplings declared via = "slow" read the model's slow_coupling port
+            model = (f"w : 1 (constant)\nw_slow : 1 (constant)\n{port}_post = w * {out_var}_pre"
+                     f" + w_slow * {src_model.slow_coupling}_pre : 1 (summed)")
+        syn = Synapses(groups[sp], groups[tp], model=model,
                        dt=dt, namespace={}, name=f"{name}_{sp.lower()}_to_{tp.lower()}")
         syn.connect(i=ii, j=jj)
-        syn.w = ww
+        syn.w = np.where(slow, 0.0, ww)
+        if slow.any():
+            syn.w_slow = np.where(slow, ww, 0.0)
         synapses[(sp, tp)] = syn
         if sp != "JOINT":
             np.add.at(counts[tp], jj, 1)
