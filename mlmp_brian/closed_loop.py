@@ -122,8 +122,8 @@ def read_reset(spec):
     src = spec.path
     if not isinstance(raw, dict):
         raise InputError("expected a table", src, "reset")
-    _check_keys(raw, {"amplitude", "duration", "start", "min_interval", "landing_left"},
-                "reset", src)
+    _check_keys(raw, {"amplitude", "duration", "start", "min_interval", "landing_left",
+                      "start_delay", "at_landing"}, "reset", src)
     pol = raw.get("landing_left", {})
     if not isinstance(pol, dict):
         raise InputError("expected a table JOINT = +1|-1", src, "reset.landing_left")
@@ -134,11 +134,70 @@ def read_reset(spec):
         if v not in (-1, 0, 1):
             raise InputError("expected -1, 0 or +1", src, f"reset.landing_left.{name}")
         polarity[spec.joint_names.index(name)] = v
+    # start_delay: JOINT = seconds after `start` of that joint's initial pulse (groups of
+    # joints phased by pulses at different times, e.g. the lateral sway a quarter cycle
+    # after the sagittal joints); at_landing: the joints a landing resets (default: every
+    # joint with a polarity)
+    delays = raw.get("start_delay", {})
+    if not isinstance(delays, dict):
+        raise InputError("expected a table JOINT = seconds", src, "reset.start_delay")
+    delay = np.zeros(len(spec.joints))
+    for name in delays:
+        if name not in spec.joint_names:
+            raise InputError(f"unknown joint {name!r}", src, f"reset.start_delay.{name}")
+        d = _number(delays, name, "reset.start_delay", src)
+        if d < 0:
+            raise InputError(f"expected a delay >= 0 s, got {d}", src, f"reset.start_delay.{name}")
+        delay[spec.joint_names.index(name)] = d
+    landing = (polarity != 0).astype(float)
+    at_landing = raw.get("at_landing")
+    if at_landing is not None:
+        if not isinstance(at_landing, list) or not all(isinstance(n, str) for n in at_landing):
+            raise InputError("expected a list of joint names", src, "reset.at_landing")
+        landing[:] = 0.0
+        for name in at_landing:
+            if name not in spec.joint_names:
+                raise InputError(f"unknown joint {name!r}", src, "reset.at_landing")
+            landing[spec.joint_names.index(name)] = 1.0
     return {"amplitude": _number(raw, "amplitude", "reset", src, 2.0),
+            "start_delay": delay, "landing_mask": landing,
             "duration": _number(raw, "duration", "reset", src, 0.03),
             "start": _number(raw, "start", "reset", src, 0.1),
             "min_interval": _number(raw, "min_interval", "reset", src, 0.25),
             "polarity": polarity}
+
+
+def read_startup(spec):
+    """The ``[startup]`` table: gait initiation by a rising descending drive.
+
+    ``ramp`` (s): the PF slope control alpha_MLR of the joints matching ``joints``
+    (globs, default every joint) rises linearly from 0 to its value over the first
+    ``ramp`` seconds, so the rhythm's amplitude grows from the posture instead of
+    starting at full swing.  Returns ``None`` without the table or with ramp 0."""
+    raw = spec.raw.get("startup")
+    if raw is None:
+        return None
+    src = spec.path
+    if not isinstance(raw, dict):
+        raise InputError("expected a table", src, "startup")
+    _check_keys(raw, {"ramp", "joints"}, "startup", src)
+    ramp = _number(raw, "ramp", "startup", src, 0.0)
+    if ramp < 0:
+        raise InputError(f"expected a ramp >= 0 s, got {ramp}", src, "startup.ramp")
+    pats = raw.get("joints", ["*"])
+    if not isinstance(pats, list) or not all(isinstance(x, str) for x in pats):
+        raise InputError("expected a list of joint names or globs", src, "startup.joints")
+    mask = np.zeros(len(spec.joints), dtype=bool)
+    for pat in pats:
+        hit = fnmatch.filter(spec.joint_names, pat)
+        if not hit:
+            raise InputError(f"no joint matches {pat!r}; joints: {', '.join(spec.joint_names)}",
+                             src, "startup.joints")
+        for name in hit:
+            mask[spec.joint_names.index(name)] = True
+    if ramp == 0:
+        return None
+    return {"ramp": ramp, "cells": np.repeat(mask, 2)}
 
 
 def read_program(spec, name):
@@ -276,13 +335,18 @@ class ClosedLoop:
         self.reset = read_reset(spec)
         pol = self.reset["polarity"]
         self.reset_pattern = np.repeat(pol, 2) * np.tile([1.0, -1.0], J)
-        self._pulse_until = -1.0
-        self._pulse = np.zeros(2 * J)
+        self.landing_pattern = self.reset_pattern * np.repeat(self.reset["landing_mask"], 2)
+        self._pulses = []          # (from s, until s, current into each RG cell)
         self._last_reset = [-1e9, -1e9]
         self._airborne_since = [None, None]
         self._armed = [False, False]
         self.reset_times = []
         # recovery program
+        # gait initiation: alpha_MLR of the PF layer ramps up from 0
+        self.startup = read_startup(spec)
+        if self.startup is not None:
+            self._alpha_mlr = self.cpg.groups["PF"].variables["alpha_MLR"].get_value()
+            self._alpha_mlr_full = self._alpha_mlr.copy()
         self.program = None
         if "recovery" in spec.raw.get("programs", {}):
             self.program = read_program(spec, "recovery")
@@ -302,8 +366,11 @@ class ClosedLoop:
         rng = np.random.default_rng(self.config.seed)
         self.V[:] = rng.normal(0.0, 1e-3, size=self.V.shape)
         # start with the authors' anti-phase pulses
-        self._start_pulse(self.reset["start"], self.reset_pattern * self.reset["amplitude"],
-                          self.reset["duration"])
+        delay = np.repeat(self.reset["start_delay"], 2)
+        for d in np.unique(delay):
+            self._start_pulse(self.reset["start"] + d,
+                              self.reset_pattern * self.reset["amplitude"] * (delay == d),
+                              self.reset["duration"])
         from mlmp_brian.recording import Recorder
         self.recorder = recorder or Recorder(self, self.config.duration)
         self.tick_count = 0
@@ -369,10 +436,14 @@ class ClosedLoop:
         return self.cpg.groups[pop].variables[name].get_value(), idx
 
     # ------------------------------------------------------------ the tick
-    def _start_pulse(self, start, values, duration):
-        self._pulse_from = start
-        self._pulse_until = start + duration
-        self._pulse = values
+    def _start_pulse(self, start, values, duration, replace=False):
+        """Inject ``values`` into the RG cells from ``start`` for ``duration`` s.
+
+        Pulses add up; ``replace`` drops the pulses still pending (a motor-program
+        switch overrides whatever reset was under way)."""
+        if replace:
+            self._pulses = []
+        self._pulses.append((start, start + duration, np.asarray(values, dtype=float)))
 
     def set_parameter(self, key, value):
         """Change a descending control (or any dimensionless parameter) now."""
@@ -397,7 +468,7 @@ class ClosedLoop:
             amp = program["pulse"] * pat["factor"] * direction
             pulse[2 * k:2 * k + 2] = (amp, -amp)
         t = self.body.time
-        self._start_pulse(t, pulse, program["pulse_duration"])
+        self._start_pulse(t, pulse, program["pulse_duration"], replace=True)
         self.program_switched_at = t
 
     def _write_sensors(self, s):
@@ -454,7 +525,7 @@ class ClosedLoop:
             if self._armed[foot] and t - self._last_reset[foot] >= self.reset["min_interval"]:
                 if _point_in_polygon(s.com_projection, self._foot_polygon(foot)):
                     sign = 1.0 if foot == 0 else -1.0
-                    self._start_pulse(t, sign * self.reset["amplitude"] * self.reset_pattern,
+                    self._start_pulse(t, sign * self.reset["amplitude"] * self.landing_pattern,
                                       self.reset["duration"])
                     self._armed[foot] = False
                     self._last_reset[foot] = t
@@ -464,6 +535,10 @@ class ClosedLoop:
         """One control tick (called by Brian2 from the network operation)."""
         body, cfg = self.body, self.config
         t = body.time
+        if self.startup is not None and t <= self.startup["ramp"] + cfg.control_dt:
+            cells = self.startup["cells"]
+            g = min(1.0, t / self.startup["ramp"])
+            self._alpha_mlr[cells] = g * self._alpha_mlr_full[cells]
         # descending control schedule
         while self._sched_pos < len(self.schedule) and self.schedule[self._sched_pos].time <= t + 1e-9:
             e = self.schedule[self._sched_pos]
@@ -504,10 +579,12 @@ class ClosedLoop:
                     self.accel_mean > self.program["threshold"]:
                 self.switch_program(self.program)
         # injected current: pulses on the control clock
-        if self._pulse_from - 1e-9 <= t < self._pulse_until - 1e-9:
-            self.i_drive[:] = self._pulse
-        else:
-            self.i_drive[:] = 0.0
+        self.i_drive[:] = 0.0
+        if self._pulses:
+            self._pulses = [x for x in self._pulses if t < x[1] - 1e-9]
+            for start, _until, values in self._pulses:
+                if start - 1e-9 <= t:
+                    self.i_drive[:] += values
         self.recorder.record(self, s, targets)
         if self.camera is not None and cfg.video_every and self.tick_count % cfg.video_every == 0:
             self.camera.capture()

@@ -28,7 +28,7 @@ from mlmp_brian.resources import find_network, networks_dir
 POPULATIONS = {"RG": True, "PF": True, "MN": True, "SN": False, "JOINT": False}
 LAYER_ROLES = ("RG-E", "RG-F", "PF-E", "PF-F", "MN-E", "MN-F")
 _TOP_KEYS = {"network", "populations", "parameters", "joints", "coupling", "reset",
-             "programs"}   # reset, programs: validated and read by the closed loop
+             "programs", "startup"}   # reset, programs, startup: read by the closed loop
 _NETWORK_KEYS = {"name", "description", "dt", "method"}
 _JOINT_KEYS = {"table", "M", "sign", "range", "posture", "sensors", "parameters", "nao",
                "side", "label"}
@@ -122,6 +122,9 @@ def load_table(name, src, key):
     data = _read_toml(path)
     _unknown(data, {"table", "weights"}, path, "")
     weights = _expect_table(data.get("weights", {}), path, "weights")
+    if not weights:
+        raise InputError("the table declares no synapses: expected a [weights] table with "
+                         "SOURCE = { TARGET = weight, ... } rows", path, "weights")
     out = {}
     for source, targets in weights.items():
         _expect_table(targets, path, f"weights.{source}")

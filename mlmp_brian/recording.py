@@ -44,6 +44,8 @@ class Recorder:
             "RG_i_drive": np.zeros((n, 2 * J), f),
             "RG_sigma_f": np.zeros((n, 2 * J), f),
             "RG_sigma_s": np.zeros((n, 2 * J), f),
+            "PF_alpha_MLR": np.zeros((n, 2 * J), f),
+            "PF_theta_MLR": np.zeros((n, 2 * J), f),
             "JOINT_I_mn": np.zeros((n, J), f),
             "SN_phi": np.zeros((n, ns), f),
             "fsr": np.zeros((n, 2, 4), f),
@@ -57,6 +59,9 @@ class Recorder:
         rg = loop.cpg.groups["RG"].variables
         self._sigma_f = rg["sigma_f"].get_value()
         self._sigma_s = rg["sigma_s"].get_value()
+        pf = loop.cpg.groups["PF"].variables
+        self._alpha_mlr = pf["alpha_MLR"].get_value()
+        self._theta_mlr = pf["theta_MLR"].get_value()
         self.meta = {
             "body_joint_names": np.array(loop.body.joint_names),
             "target_names": np.array(loop.target_names),
@@ -94,6 +99,8 @@ class Recorder:
         d["RG_i_drive"][k] = loop.i_drive
         d["RG_sigma_f"][k] = self._sigma_f
         d["RG_sigma_s"][k] = self._sigma_s
+        d["PF_alpha_MLR"][k] = self._alpha_mlr
+        d["PF_theta_MLR"][k] = self._theta_mlr
         d["JOINT_I_mn"][k] = loop.i_mn
         d["SN_phi"][k] = loop.phi
         d["fsr"][k] = s.fsr

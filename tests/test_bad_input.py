@@ -143,3 +143,11 @@ def test_cell_writes_trace_and_summary(tmp_path, mlmp):
     assert header == "t,V,q"
     assert len(out.read_text().splitlines()) == 30001
     assert json.loads(Path(str(out) + ".json").read_text())["versions"]["brian2"].startswith("2.9")
+
+
+def test_empty_synaptic_table(tmp_path, mlmp):
+    """A table without synapses would leave the joint's neurons unconnected: an error."""
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "empty.toml").write_text('[table]\ntitle = "nothing"\n')
+    p = write_network(tmp_path, ONE_JOINT.replace('table = "table1"', 'table = "empty"'))
+    check_error(mlmp("network", "check", str(p)), "empty.toml", "weights", "no synapses")

@@ -1,0 +1,107 @@
+"""Gait initiation in the network file: joints phased by pulses at different times
+([reset.start_delay]), the joints a landing resets ([reset] at_landing) and the
+rising descending drive ([startup] ramp)."""
+import json
+import re
+
+import numpy as np
+import pytest
+
+from mlmp_brian.cli import main
+from mlmp_brian.recording import load
+from mlmp_brian.resources import networks_dir
+
+BASE = (networks_dir() / "nao_walking.toml").read_text()
+
+
+def network(tmp_path, text, name="net.toml"):
+    # tables are looked up next to the file first, then in the package
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def strip(text, section):
+    """The network text without one top-level table (and its sub-tables)."""
+    return re.sub(rf"^\[{re.escape(section)}(\.[^\]]*)?\][^\[]*(?=^\[)", "", text, flags=re.M)
+
+
+def walk(tmp_path, net, *args):
+    out = tmp_path / "run"
+    rc = main(["walk", "--network", str(net), "--out", str(out), "--no-reflex", *args])
+    return rc, out
+
+
+def test_start_delay_phases_joints_by_later_pulses(tmp_path):
+    text = BASE.replace("[reset.landing_left]",
+                        "[reset.start_delay]\nLHipRoll = 0.3\nRHipRoll = 0.3\n\n"
+                        "[reset.landing_left]")
+    rc, out = walk(tmp_path, network(tmp_path, text), "--duration", "0.6",
+                   "--no-phase-resetting")
+    assert rc == 0
+    rec = load(out / "recording.npz")
+    names = list(rec["cpg_joint_names"])
+    t, drive = rec["t"], rec["RG_i_drive"]
+    hip, roll = 2 * names.index("LHipPitch"), 2 * names.index("LHipRoll")
+    on_hip = t[np.abs(drive[:, hip]) > 0]
+    on_roll = t[np.abs(drive[:, roll]) > 0]
+    assert on_hip.min() == pytest.approx(0.0, abs=0.011) and on_hip.max() < 0.06
+    assert on_roll.min() == pytest.approx(0.3, abs=0.011) and on_roll.max() < 0.36
+    # E and F of a joint get opposite currents
+    assert np.all(drive[:, roll] == -drive[:, roll + 1])
+
+
+def test_startup_ramp_raises_alpha_mlr(tmp_path):
+    text = strip(BASE, "startup") + '\n[startup]\nramp = 1.0\njoints = ["*HipPitch"]\n'
+    rc, out = walk(tmp_path, network(tmp_path, text), "--duration", "1.5")
+    assert rc == 0
+    rec = load(out / "recording.npz")
+    names = list(rec["cpg_joint_names"])
+    t, a = rec["t"], rec["PF_alpha_MLR"]
+    hip, knee = 2 * names.index("RHipPitch"), 2 * names.index("RKneePitch")
+    half = np.argmin(np.abs(t - 0.5))
+    assert a[0, hip] == pytest.approx(0.0, abs=0.011)
+    assert a[half, hip] == pytest.approx(0.5, abs=0.02)
+    assert np.all(a[t > 1.05, hip] == pytest.approx(1.0))
+    assert np.all(a[:, knee] == pytest.approx(1.0))      # not a ramped joint
+
+
+@pytest.mark.parametrize("section, needle", [
+    ('[startup]\nramp = -1\n', "startup.ramp"),
+    ('[startup]\nramp = 1\njoints = ["*Elbow*"]\n', "startup.joints"),
+    ('[startup]\nrise = 1\n', "rise"),
+])
+def test_bad_startup_table_exit_2(tmp_path, capsys, section, needle):
+    text = strip(BASE, "startup") + "\n" + section
+    rc, _ = walk(tmp_path, network(tmp_path, text), "--duration", "0.1")
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert needle in err and "net.toml" in err
+
+
+@pytest.mark.parametrize("extra, needle", [
+    ("[reset.start_delay]\nLHipRoll = -0.1\n", "reset.start_delay.LHipRoll"),
+    ("[reset.start_delay]\nLElbow = 0.1\n", "reset.start_delay.LElbow"),
+])
+def test_bad_start_delay_exit_2(tmp_path, capsys, extra, needle):
+    text = BASE.replace("[reset.landing_left]", extra + "\n[reset.landing_left]")
+    rc, _ = walk(tmp_path, network(tmp_path, text), "--duration", "0.1")
+    assert rc == 2
+    assert needle in capsys.readouterr().err
+
+
+def test_at_landing_limits_the_reset_to_some_joints(tmp_path):
+    """With at_landing = the sagittal joints, landings never inject into the roll joints."""
+    text = BASE.replace("min_interval = 0.25 ",
+                        'at_landing = ["LHipPitch", "RHipPitch"]\nmin_interval = 0.25 ')
+    assert "at_landing" in text
+    rc, out = walk(tmp_path, network(tmp_path, text), "--duration", "6")
+    assert rc == 0
+    rec = load(out / "recording.npz")
+    summary = json.loads((out / "summary.json").read_text())
+    names = list(rec["cpg_joint_names"])
+    t, drive = rec["t"], rec["RG_i_drive"]
+    late = t > 0.2                                   # after the initial pulses
+    hip, roll = 2 * names.index("LHipPitch"), 2 * names.index("LHipRoll")
+    assert np.any(drive[late, hip] != 0), summary    # there were landings
+    assert np.all(drive[late, roll] == 0)
