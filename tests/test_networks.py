@@ -1,0 +1,80 @@
+"""The shipped network files: each validates and builds; the quarter-phase walking
+circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle from
+the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml."""
+import json
+
+import numpy as np
+import pytest
+
+from mlmp_brian.cli import main
+from mlmp_brian.recording import load
+from mlmp_brian.resources import networks_dir
+
+SHIPPED = sorted(p.stem for p in networks_dir().glob("*.toml"))
+
+
+def test_the_walking_networks_ship():
+    assert {"one_joint", "nao_walking", "nao_walking_quarter"} <= set(SHIPPED)
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_network_checks_and_builds(name, capsys):
+    assert main(["network", "check", name, "--build"]) == 0
+    assert name in capsys.readouterr().out
+
+
+def phase_lag_deg(t, x, y):
+    """Phase of y behind x (deg, -180..180) at x's dominant frequency."""
+    x, y = x - x.mean(), y - y.mean()
+    f = np.fft.rfftfreq(len(x), t[1] - t[0])
+    a = np.abs(np.fft.rfft(x))
+    a[0] = 0
+    e = np.exp(-2j * np.pi * f[a.argmax()] * t)
+    return float(np.degrees(np.angle((x @ e) / (y @ e))))
+
+
+@pytest.fixture(scope="module")
+def quarter_walk(tmp_path_factory):
+    out = tmp_path_factory.mktemp("quarter") / "run"
+    rc = main(["walk", "--network", "nao_walking_quarter", "--duration", "8",
+               "--out", str(out)])
+    return rc, out
+
+
+def test_quarter_network_locks_roll_a_quarter_cycle_from_hip_pitch(quarter_walk):
+    rc, out = quarter_walk
+    assert rc == 0
+    rec = load(out / "recording.npz")
+    names = list(rec["cpg_joint_names"])
+    t = rec["t"]
+    late = t > 4.0                                   # after the startup ramp
+    V = rec["RG_V"][late]
+    for side in "LR":
+        hip = V[:, 2 * names.index(f"{side}HipPitch")]
+        for other in ("HipRoll", "AnkleRoll"):
+            lag = phase_lag_deg(t[late], hip, V[:, 2 * names.index(f"{side}{other}")])
+            assert 45 < abs(lag) < 135, (side, other, lag)
+        # left and right hip pitch stay in antiphase (Fig. 7)
+    lr = phase_lag_deg(t[late], V[:, 2 * names.index("LHipPitch")],
+                       V[:, 2 * names.index("RHipPitch")])
+    assert abs(lr) > 150
+
+
+def test_quarter_network_steps_forward_in_8s(quarter_walk):
+    rc, out = quarter_walk
+    s = json.loads((out / "summary.json").read_text())
+    assert s["status"] == "ok" and not s["fell"]
+    assert s["steps"] >= 20                          # about 4 steps per second
+    assert s["distance_m"] > 0.1
+
+
+@pytest.mark.slow
+def test_quarter_network_walks_further_than_the_default_in_60s(tmp_path):
+    dist = {}
+    for net in ("nao_walking", "nao_walking_quarter"):
+        out = tmp_path / net
+        assert main(["walk", "--network", net, "--duration", "60", "--out", str(out)]) == 0
+        s = json.loads((out / "summary.json").read_text())
+        assert not s["fell"], net
+        dist[net] = s["distance_m"]
+    assert dist["nao_walking_quarter"] > 2 * dist["nao_walking"]
