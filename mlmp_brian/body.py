@@ -213,6 +213,15 @@ class NaoBody:
         A slope steeper than ``atan(friction)`` would make a block slide, so the
         robot cannot stand on it; that raises :class:`InputError` unless this is
         true (to study sliding on purpose).
+    sole_spin : float
+        Torsional friction of each sole contact point (m): Bullet's spinning
+        friction, a torque about the ground normal of at most ``friction *
+        sole_spin`` times the point's normal force (``sole_spin`` is the
+        effective radius of the contact patch a point stands for).  0 (the
+        default) leaves the yaw of a sole held only by the lateral friction of
+        its contact points, which stops resisting as the foot rolls onto an edge
+        or a corner; a few millimetres to centimetres stands for the rubber
+        patches of NAO's soles.
 
     Raises
     ------
@@ -221,8 +230,11 @@ class NaoBody:
     """
 
     def __init__(self, slope_deg=0.0, friction=1.0, control_dt=0.01, physics_dt=0.001,
-                 urdf=None, posture=None, allow_slip=False):
+                 urdf=None, posture=None, allow_slip=False, sole_spin=0.0):
         self._client = None
+        self.sole_spin = self._check_number(sole_spin, "sole_spin")
+        if self.sole_spin < 0:
+            raise InputError(f"sole_spin must be >= 0 m, got {sole_spin}", key="sole_spin")
         self.slope_deg = self._check_number(slope_deg, "slope_deg")
         self.friction = self._check_number(friction, "friction")
         self.control_dt = self._check_number(control_dt, "control_dt")
@@ -299,6 +311,8 @@ class NaoBody:
                                      rgbaColor=(0.55, 0.6, 0.55, 1), **kw)
         self.ground_id = p.createMultiBody(0, shape, visual, basePosition=(0, 0, 0),
                                            baseOrientation=self._ground_orientation, **kw)
+        # Bullet combines spinning friction as s_a * mu_b + s_b * mu_a: with the
+        # ground's at 0, a sole's contact gets sole_spin * friction (see sole_spin)
         p.changeDynamics(self.ground_id, -1, lateralFriction=self.friction,
                          spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, **kw)
 
@@ -338,7 +352,8 @@ class NaoBody:
         for link in [links[f] for f in _FEET]:
             # without friction anchors the four corner contacts of a standing sole
             # creep (about 8 mrad/s of yaw); anchors keep the stick phase sticking
-            p.changeDynamics(self.robot_id, link, frictionAnchor=1, **kw)
+            p.changeDynamics(self.robot_id, link, frictionAnchor=1,
+                             spinningFriction=self.sole_spin, **kw)
         self._fsr_maps = [_fsr_distribution(nao_model.FSR_POSITIONS[s]) for s in "LR"]
         self._hyp = (self._index["LHipYawPitch"], self._index["RHipYawPitch"])
         self._position_gain = self.physics_dt / SERVO_TIME_CONSTANT

@@ -62,6 +62,7 @@ class LoopConfig:
     duration: float = 20.0
     slope_deg: float = 0.0
     friction: float = 1.0
+    sole_spin: float = None             # sole torsional friction (m); None: the network's
     control_dt: float = 0.01
     physics_dt: float = 0.001
     phase_resetting: bool = True
@@ -165,6 +166,23 @@ def read_reset(spec):
             "start": _number(raw, "start", "reset", src, 0.1),
             "min_interval": _number(raw, "min_interval", "reset", src, 0.25),
             "polarity": polarity}
+
+
+def read_body(spec):
+    """The ``[body]`` table: contact settings of the body a network was tuned with.
+
+    ``sole_spin`` (m, default 0): torsional (spinning) friction of each sole
+    contact point, see :class:`mlmp_brian.body.NaoBody`."""
+    raw = spec.raw.get("body", {})
+    src = spec.path
+    if not isinstance(raw, dict):
+        raise InputError("expected a table", src, "body")
+    _check_keys(raw, {"sole_spin"}, "body", src)
+    spin = _number(raw, "sole_spin", "body", src, 0.0)
+    if spin < 0:
+        raise InputError(f"expected a torsional friction >= 0 m, got {spin}", src,
+                         "body.sole_spin")
+    return {"sole_spin": spin}
 
 
 def read_startup(spec):
@@ -273,8 +291,12 @@ class ClosedLoop:
         if abs(round(cdt / float(spec.dt / second)) * float(spec.dt / second) - cdt) > 1e-9:
             raise InputError(f"control tick {cdt} s is not a multiple of the RG step "
                              f"{spec.dt}", key="control_dt")
+        body = read_body(spec)
+        if config.sole_spin is not None:
+            body["sole_spin"] = config.sole_spin
         self.body = NaoBody(slope_deg=config.slope_deg, friction=config.friction,
-                            control_dt=cdt, physics_dt=config.physics_dt)
+                            control_dt=cdt, physics_dt=config.physics_dt,
+                            sole_spin=body["sole_spin"])
         try:
             for push in config.pushes:
                 self.body.add_push(*push)

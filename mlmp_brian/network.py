@@ -28,7 +28,7 @@ from mlmp_brian.resources import find_network, networks_dir
 POPULATIONS = {"RG": True, "PF": True, "MN": True, "SN": False, "JOINT": False}
 LAYER_ROLES = ("RG-E", "RG-F", "PF-E", "PF-F", "MN-E", "MN-F")
 _TOP_KEYS = {"network", "populations", "parameters", "joints", "coupling", "reset",
-             "programs", "startup"}   # reset, programs, startup: read by the closed loop
+             "programs", "startup", "body"}   # reset, programs, startup, body: closed loop
 _NETWORK_KEYS = {"name", "description", "dt", "method"}
 _JOINT_KEYS = {"table", "M", "sign", "range", "posture", "sensors", "parameters", "nao",
                "side", "label"}

@@ -286,3 +286,22 @@ def test_stand_command_writes_summary(tmp_path):
     assert (tmp_path / "stand.png").stat().st_size > 1000
     assert main(["stand", "--out", str(tmp_path), "--push", "10:x"]) == 2
     assert main(["stand", "--out", str(tmp_path), "--slope", "40", "--friction", "0.2"]) == 2
+
+
+@pytest.mark.parametrize("spin", [0.0, 0.01])
+def test_sole_spin_sets_the_torsional_friction_of_the_soles_only(spin):
+    with NaoBody(sole_spin=spin) as body:
+        info = lambda link: p.getDynamicsInfo(body.robot_id, link, physicsClientId=body.client)
+        for foot in body._foot_links:
+            assert info(foot)[7] == pytest.approx(spin)          # spinning friction
+        others = [i for i in range(p.getNumJoints(body.robot_id, physicsClientId=body.client))
+                  if i not in body._foot_links]
+        assert all(info(i)[7] == 0.0 for i in others)
+        # Bullet combines s_sole * mu_ground + s_ground * mu_sole: the ground's stays 0
+        assert p.getDynamicsInfo(body.ground_id, -1, physicsClientId=body.client)[7] == 0.0
+
+
+@pytest.mark.parametrize("spin", [-0.01, float("nan")])
+def test_bad_sole_spin_is_an_input_error(spin):
+    with pytest.raises(InputError, match="sole_spin"):
+        NaoBody(sole_spin=spin)

@@ -78,3 +78,43 @@ def test_quarter_network_walks_further_than_the_default_in_60s(tmp_path):
         assert not s["fell"], net
         dist[net] = s["distance_m"]
     assert dist["nao_walking_quarter"] > 2 * dist["nao_walking"]
+
+
+# ------------------------------------------------------------- [body] and --sole-spin
+def _net_with_body(tmp_path, section):
+    text = (networks_dir() / "nao_walking.toml").read_text() + "\n" + section
+    path = tmp_path / "net.toml"
+    path.write_text(text)
+    return path
+
+
+def test_body_table_and_option_reach_the_body_and_the_summary(tmp_path):
+    net = _net_with_body(tmp_path, "[body]\nsole_spin = 0.004\n")
+    for args, expected in (([], 0.004), (["--sole-spin", "0.002"], 0.002)):
+        out = tmp_path / f"run{len(args)}"
+        assert main(["walk", "--network", str(net), "--duration", "0.2", "--out", str(out),
+                     *args]) == 0
+        s = json.loads((out / "summary.json").read_text())
+        assert s["sole_spin_m"] == pytest.approx(expected)
+    out = tmp_path / "default"
+    assert main(["walk", "--duration", "0.2", "--out", str(out)]) == 0
+    assert json.loads((out / "summary.json").read_text())["sole_spin_m"] == 0.0
+
+
+@pytest.mark.parametrize("section, needle", [
+    ("[body]\nsole_spin = -0.01\n", "body.sole_spin"),
+    ("[body]\nsole_spin = '1 cm'\n", "body.sole_spin"),
+    ("[body]\nsole_friction = 1\n", "sole_friction"),
+])
+def test_bad_body_table_exit_2(tmp_path, capsys, section, needle):
+    net = _net_with_body(tmp_path, section)
+    rc = main(["walk", "--network", str(net), "--duration", "0.1", "--out", str(tmp_path / "r")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert needle in err and "net.toml" in err
+
+
+def test_bad_sole_spin_option_exit_2(tmp_path, capsys):
+    rc = main(["walk", "--duration", "0.1", "--sole-spin", "-1", "--out", str(tmp_path / "r")])
+    assert rc == 2
+    assert "--sole-spin" in capsys.readouterr().err

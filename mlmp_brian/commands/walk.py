@@ -45,6 +45,9 @@ def register(subparsers):
                                            "alpha_MLR = -0.2, theta_MLR = 0.15 at 11 deg)")
     parser.add_argument("--no-slope-modulation", dest="slope_modulation", action="store_false",
                         help="no slope modulation (uphill's default is on)")
+    parser.add_argument("--sole-spin", dest="sole_spin", type=float, default=None, metavar="M",
+                        help="torsional friction of the sole contacts (m; default the "
+                             "network's [body] sole_spin, else 0)")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the initial membrane potentials (default 0)")
     parser.add_argument("--video", action="store_true", help="also write an MP4 video")
@@ -95,6 +98,9 @@ def prepare(args):
         if not math.isfinite(args.slope):
             raise InputError("slope must be finite", key="--slope")
         sc.slope_deg = args.slope
+    if args.sole_spin is not None and not (math.isfinite(args.sole_spin) and args.sole_spin >= 0):
+        raise InputError(f"expected a torsional friction >= 0 m, got {args.sole_spin}",
+                         key="--sole-spin")
     if args.push is not None:
         sc.pushes = [parse_push(x) for x in args.push]
     for name in ("phase_resetting", "reflex", "slope_modulation"):
@@ -112,7 +118,7 @@ def prepare(args):
     schedule = [parse_schedule(x) for x in args.at]
     config = LoopConfig(duration=sc.duration, slope_deg=sc.slope_deg, pushes=list(sc.pushes),
                         phase_resetting=sc.phase_resetting, reflex=sc.reflex,
-                        schedule=schedule, seed=args.seed,
+                        schedule=schedule, seed=args.seed, sole_spin=args.sole_spin,
                         video_every=4 if args.video else 0)
     return sc, spec, config, settings
 
@@ -155,6 +161,7 @@ def simulate(spec, config, out_dir=None, video=False, label="walk", record_name=
             "phase_resets": list(loop.reset_times),
             "program_switched_at_s": loop.program_switched_at,
             "total_mass_kg": loop.body.total_mass(),
+            "sole_spin_m": loop.body.sole_spin,
             "standing_at_end": not loop.body.fell(),
         }
         if camera is not None and out_dir is not None and camera.frames:
@@ -184,6 +191,7 @@ def summary_of(sc, config, facts, seed, settings):
         "step_length_m": g["step_length_m"],
         "cadence_steps_per_s": g["cadence_steps_per_s"],
         "slope_deg": config.slope_deg,
+        "sole_spin_m": facts["sole_spin_m"],
         "push": [{"force_n": f, "duration_s": d, "start_s": s, "direction_deg": a}
                  for f, d, s, a in config.pushes] or None,
         "phase_resetting": config.phase_resetting,
