@@ -23,9 +23,10 @@ import warnings
 
 
 def closed_loop(duration):
-    from mlmp_brian.closed_loop import ClosedLoop, LoopConfig
+    from mlmp_brian.closed_loop import ClosedLoop, LoopConfig, read_body
     from mlmp_brian.network import load_network
-    spec = load_network("nao_walking")
+    from mlmp_brian.scenarios import get_scenario
+    spec = load_network(get_scenario("flat").network)      # the default walking network
     loop = ClosedLoop(spec, LoopConfig(duration=duration, reflex=False))
     try:
         # compile the generated code before timing (first run of a fresh cache)
@@ -35,14 +36,14 @@ def closed_loop(duration):
         rec = loop.recorder.arrays()
         return {"simulated_s": float(loop.body.time), "wall_s": wall,
                 "targets": rec["target"].copy(), "names": list(loop.target_names),
-                "fell_at": loop.fell_at}
+                "fell_at": loop.fell_at, "sole_spin": read_body(spec)["sole_spin"]}
     finally:
         loop.close()
 
 
-def physics_only(names, targets, control_dt=0.01):
+def physics_only(names, targets, control_dt=0.01, sole_spin=0.0):
     from mlmp_brian.body import NaoBody
-    with NaoBody(control_dt=control_dt) as body:
+    with NaoBody(control_dt=control_dt, sole_spin=sole_spin) as body:
         t0 = time.perf_counter()
         for row in targets:
             body.set_targets((names, row))
@@ -86,7 +87,7 @@ def main(argv=None):
     # warm up the compiled-code cache so that compilation is not timed
     closed_loop(0.05)
     cl = closed_loop(args.duration)
-    ph = physics_only(cl["names"], cl["targets"])
+    ph = physics_only(cl["names"], cl["targets"], sole_spin=cl["sole_spin"])
     rtf_cl = cl["simulated_s"] / cl["wall_s"]
     rtf_ph = ph["simulated_s"] / ph["wall_s"]
     out = {"closed_loop": {"simulated_s": cl["simulated_s"], "wall_s": cl["wall_s"],

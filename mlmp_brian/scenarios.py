@@ -46,7 +46,7 @@ class Scenario:
 
     name: str
     description: str
-    network: str = "nao_walking"
+    network: str = "nao_walking_quarter"
     duration: float = 20.0
     slope_deg: float = 0.0
     pushes: list = field(default_factory=list)
@@ -63,16 +63,23 @@ def phase_reset_force(mass_kg):
     return PAPER_PHASE_RESET_FORCE_N * mass_kg / PAPER_PHASE_RESET_MASS_KG
 
 
+# Each scenario runs the circuit that does it best today (measured in the README,
+# "Walking"): nao_walking_quarter walks on flat ground, but it falls within a second on
+# the 11 deg slope (its weak ankle reflexes do not hold the slope's posture) and at
+# 151 s of the long run, where nao_walking (which barely steps) stays up; --network
+# chooses either for any scenario.
 SCENARIOS = {
     "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
     "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "
                        "(alpha_MLR = -0.2, theta_MLR = 0.15; Sect. 5.2.2)",
-                       duration=30.0, slope_deg=UPHILL_SLOPE_DEG, slope_modulation=True),
+                       duration=30.0, slope_deg=UPHILL_SLOPE_DEG, slope_modulation=True,
+                       network="nao_walking"),
     "long": Scenario("long", "250 s on flat ground and the Poincaré analysis of torso "
-                     "inclination (Sect. 5.2.3, Figs. 10-11)", duration=250.0, poincare=True),
+                     "inclination (Sect. 5.2.3, Figs. 10-11)", duration=250.0, poincare=True,
+                     network="nao_walking"),
     "push": Scenario("push", "a 34 N push for 0.1 s at t = 9 s from behind; the accelerometer "
                      "switches to the recovery motor program (Sect. 5.3, Fig. 12)",
-                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)]),
+                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking"),
     "phase-reset": Scenario("phase-reset", "Fig. 8: the same push held for a whole step, with "
                             "and without phase resetting (force scaled by mass from 10 N on "
                             "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False),

@@ -207,13 +207,20 @@ def test_flat_60s_steps_without_falling(flat60):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: 0.006 m/s, 1.6 mm per step and 0.56 m drift in 60 s "
-                          "were measured (a rocking, turning shuffle)", strict=False)
-def test_flat_60s_speed_step_length_drift(flat60):
+def test_flat_60s_walks_forward_and_straight(flat60):
+    rc, out, s = flat60
+    assert s["distance_m"] > 2.0                  # about 0.05 m/s (nao_walking: 0.4 m)
+    assert s["lateral_drift_m"] < 0.15 * s["distance_m"]
+    assert abs(s["heading_change_deg"]) < 45
+
+
+@pytest.mark.slow
+@pytest.mark.xfail(reason="not reached: 0.050 m/s and 1.1 cm steps at 4.75 steps/s were "
+                          "measured (seed 0, 60 s): short fast steps", strict=False)
+def test_flat_60s_speed_and_step_length(flat60):
     rc, out, s = flat60
     assert 0.07 <= s["mean_speed_mps"] <= 0.13
     assert 0.05 <= s["step_length_m"] <= 0.09
-    assert s["lateral_drift_m"] < 0.15 * s["distance_m"]
 
 
 @pytest.fixture(scope="module")

@@ -52,7 +52,8 @@ def register(subparsers):
                         help="seed of the initial membrane potentials (default 0)")
     parser.add_argument("--video", action="store_true", help="also write an MP4 video")
     parser.add_argument("--network", default=None, metavar="FILE",
-                        help="network file (default the shipped nao_walking)")
+                        help="network file or shipped name (default nao_walking_quarter; "
+                             "nao_walking is the circuit without the quarter-cycle lock)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a network value: POP.param, JOINT.POP.param, JOINT.M, "
                              "JOINT.posture (JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
