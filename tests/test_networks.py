@@ -96,9 +96,11 @@ def test_body_table_and_option_reach_the_body_and_the_summary(tmp_path):
                      *args]) == 0
         s = json.loads((out / "summary.json").read_text())
         assert s["sole_spin_m"] == pytest.approx(expected)
-    out = tmp_path / "default"
-    assert main(["walk", "--duration", "0.2", "--out", str(out)]) == 0
-    assert json.loads((out / "summary.json").read_text())["sole_spin_m"] == 0.0
+    # a network without [body]: 0; the default walking network declares 2 cm
+    for net, expected in (("nao_walking", 0.0), ("nao_walking_quarter", 0.02)):
+        out = tmp_path / net
+        assert main(["walk", "--network", net, "--duration", "0.2", "--out", str(out)]) == 0
+        assert json.loads((out / "summary.json").read_text())["sole_spin_m"] == expected
 
 
 @pytest.mark.parametrize("section, needle", [
