@@ -6,6 +6,7 @@ import numpy as np
 import pytest
 
 from mlmp_brian import engine
+from mlmp_brian.analysis.phase import phase_lag_deg
 from mlmp_brian.errors import InputError
 from mlmp_brian.network import build, load_network
 from mlmp_brian.resources import networks_dir
@@ -34,17 +35,6 @@ def two_joints(tmp_path, via, weight=-2):
     path = tmp_path / f"two_{via}.toml"
     path.write_text(text)
     return path
-
-
-def phase_lag_deg(t, x, y):
-    """Phase of y behind x (deg, -180..180) at x's dominant frequency."""
-    x, y = x - x.mean(), y - y.mean()
-    dt = t[1] - t[0]
-    f = np.fft.rfftfreq(len(x), dt)
-    a = np.abs(np.fft.rfft(x))
-    a[0] = 0
-    e = np.exp(-2j * np.pi * f[a.argmax()] * t)
-    return float(np.degrees(np.angle((x @ e) / (y @ e))))
 
 
 def lag(tmp_path, via):

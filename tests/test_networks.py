@@ -3,9 +3,9 @@ circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle 
 the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml."""
 import json
 
-import numpy as np
 import pytest
 
+from mlmp_brian.analysis.phase import phase_lag_deg
 from mlmp_brian.cli import main
 from mlmp_brian.recording import load
 from mlmp_brian.resources import networks_dir
@@ -21,16 +21,6 @@ def test_the_walking_networks_ship():
 def test_shipped_network_checks_and_builds(name, capsys):
     assert main(["network", "check", name, "--build"]) == 0
     assert name in capsys.readouterr().out
-
-
-def phase_lag_deg(t, x, y):
-    """Phase of y behind x (deg, -180..180) at x's dominant frequency."""
-    x, y = x - x.mean(), y - y.mean()
-    f = np.fft.rfftfreq(len(x), t[1] - t[0])
-    a = np.abs(np.fft.rfft(x))
-    a[0] = 0
-    e = np.exp(-2j * np.pi * f[a.argmax()] * t)
-    return float(np.degrees(np.angle((x @ e) / (y @ e))))
 
 
 @pytest.fixture(scope="module")

@@ -269,3 +269,13 @@ def test_push_triggers_the_recovery_program(tmp_path):
 def test_push_with_reflex_stands_5s_later(tmp_path):
     rc, out, s = _walk(tmp_path, "--scenario", "push")
     assert s["standing_5s_after_push"]
+
+
+def test_phase_lag_of_known_sines():
+    from mlmp_brian.analysis.phase import phase_lag_deg
+    t = np.arange(0, 10, 0.005)
+    x = np.sin(2 * np.pi * 1.5 * t)
+    assert phase_lag_deg(t, x, np.sin(2 * np.pi * 1.5 * t - np.pi / 2)) == pytest.approx(90, abs=1)
+    assert phase_lag_deg(t, x, -x) == pytest.approx(180, abs=1) or \
+        phase_lag_deg(t, x, -x) == pytest.approx(-180, abs=1)
+    assert phase_lag_deg(t, x, 2 * x + 3) == pytest.approx(0, abs=1)
