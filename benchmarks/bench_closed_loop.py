@@ -23,7 +23,7 @@ import warnings
 
 
 def closed_loop(duration):
-    from mlmp_brian.closed_loop import ClosedLoop, LoopConfig, read_body
+    from mlmp_brian.closed_loop import ClosedLoop, LoopConfig
     from mlmp_brian.network import load_network
     from mlmp_brian.scenarios import get_scenario
     spec = load_network(get_scenario("flat").network)      # the default walking network
@@ -36,7 +36,7 @@ def closed_loop(duration):
         rec = loop.recorder.arrays()
         return {"simulated_s": float(loop.body.time), "wall_s": wall,
                 "targets": rec["target"].copy(), "names": list(loop.target_names),
-                "fell_at": loop.fell_at, "sole_spin": read_body(spec)["sole_spin"]}
+                "fell_at": loop.fell_at, "sole_spin": loop.body.sole_spin}
     finally:
         loop.close()
 

@@ -64,10 +64,10 @@ def phase_reset_force(mass_kg):
 
 
 # Each scenario runs the circuit that does it best today (measured in the README,
-# "Walking"): nao_walking_quarter walks on flat ground, but it falls within a second on
-# the 11 deg slope (its weak ankle reflexes do not hold the slope's posture) and at
-# 151 s of the long run, where nao_walking (which barely steps) stays up; --network
-# chooses either for any scenario.
+# "Walking"): nao_walking_quarter walks on flat ground, but it falls backwards within a
+# second on the 11 deg slope (its ankle leaves the slope's starting posture for the flat
+# one at the first tick) and at 151 s of the long run, where nao_walking (which barely
+# steps) stays up longer; --network chooses either for any scenario.
 SCENARIOS = {
     "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
     "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "

@@ -52,8 +52,9 @@ def register(subparsers):
                         help="seed of the initial membrane potentials (default 0)")
     parser.add_argument("--video", action="store_true", help="also write an MP4 video")
     parser.add_argument("--network", default=None, metavar="FILE",
-                        help="network file or shipped name (default nao_walking_quarter; "
-                             "nao_walking is the circuit without the quarter-cycle lock)")
+                        help="network file or shipped name (default the scenario's: "
+                             "nao_walking_quarter for flat and phase-reset, nao_walking for "
+                             "uphill, long and push)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a network value: POP.param, JOINT.POP.param, JOINT.M, "
                              "JOINT.posture (JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
