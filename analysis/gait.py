@@ -46,6 +46,30 @@ def landings(t, contact, min_swing_s=MIN_SWING_S):
     return out
 
 
+def alternating_steps(landing_list):
+    """The landings that are steps: each foot's first landing after the other foot's.
+
+    A step runs from one foot's landing to the other foot's (the textbook
+    definition), so a foot that lifts and lands again before the other foot has
+    landed (a hop, or a shuffle on one foot) makes no new step.
+
+    Parameters
+    ----------
+    landing_list : list of (float, int)
+        ``(time s, foot)`` in time order, as :func:`landings` returns.
+
+    Returns
+    -------
+    list of (float, int)
+        The subset that alternates feet, in time order.
+    """
+    out = []
+    for tl, foot in landing_list:
+        if not out or out[-1][1] != foot:
+            out.append((tl, foot))
+    return out
+
+
 def walking_direction(slope_deg):
     """Unit vector of "forward along the ground": +x, tilted up a positive slope."""
     a = math.radians(slope_deg)
@@ -74,7 +98,8 @@ def gait_summary(t, com, torso_rpy, contact, slope_deg=0.0, fall_time_s=None):
     dict
         ``distance_m`` (forward along the walking direction, along the slope on
         a slope), ``mean_speed_mps``, ``lateral_drift_m`` (absolute sideways
-        displacement), ``heading_change_deg``, ``steps``, ``step_length_m``
+        displacement), ``heading_change_deg``, ``steps`` (landings that alternate feet, see
+        :func:`alternating_steps`), ``step_length_m``
         (distance per step), ``cadence_steps_per_s``, ``walking_time_s``.
     """
     t = np.asarray(t, dtype=float)
@@ -93,7 +118,7 @@ def gait_summary(t, com, torso_rpy, contact, slope_deg=0.0, fall_time_s=None):
     yaw = np.unwrap(np.asarray(torso_rpy, dtype=float)[:end + 1, 2])
     heading = math.degrees(yaw[-1] - yaw[0])
     duration = float(t[end] - t[0]) + float(t[1] - t[0])
-    steps = landings(t[:end + 1], np.asarray(contact)[:end + 1])
+    steps = alternating_steps(landings(t[:end + 1], np.asarray(contact)[:end + 1]))
     n = len(steps)
     return {
         "distance_m": distance,

@@ -10,7 +10,7 @@ import math
 import numpy as np
 import pytest
 
-from mlmp_brian.analysis.gait import gait_summary, landings
+from mlmp_brian.analysis.gait import alternating_steps, gait_summary, landings
 from mlmp_brian.analysis.poincare import fixed_point, section_returns
 from mlmp_brian.cli import main
 from mlmp_brian.recording import load
@@ -155,6 +155,20 @@ def test_landings_ignore_chatter():
     out = landings(t, contact)
     assert [f for _, f in out] == [0, 1]
     assert out[0][0] == pytest.approx(0.5, abs=0.011)
+
+
+def test_steps_alternate_feet():
+    t = np.arange(0, 3, 0.01)
+    contact = np.ones((len(t), 2), bool)
+    contact[(t > 0.2) & (t < 0.5), 0] = False     # left swing
+    contact[(t > 0.7) & (t < 0.9), 0] = False     # left again: a hop, no new step
+    contact[(t > 1.0) & (t < 1.3), 1] = False     # right swing
+    contact[(t > 1.5) & (t < 1.8), 0] = False     # left swing
+    out = landings(t, contact)
+    assert [f for _, f in out] == [0, 0, 1, 0]
+    assert [f for _, f in alternating_steps(out)] == [0, 1, 0]
+    g = gait_summary(t, np.zeros((len(t), 3)), np.zeros((len(t), 3)), contact)
+    assert g["steps"] == 3
 
 
 def test_gait_summary_on_a_slope_measures_along_it():
