@@ -242,13 +242,20 @@ def read_program(spec, name):
         w = f"{where}.joints.{jname}"
         if jname not in spec.joint_names:
             raise InputError(f"unknown joint {jname!r}", src, w)
-        _check_keys(jd, {"pattern", "direction"}, w, src)
+        _check_keys(jd, {"pattern", "direction", "PF"}, w, src)
         if jd.get("pattern") not in patterns:
             raise InputError(f"unknown pattern {jd.get('pattern')!r}; declared: "
                              f"{', '.join(patterns)}", src, f"{w}.pattern")
         if jd.get("direction") not in (-1, 1):
             raise InputError("expected -1 or +1", src, f"{w}.direction")
-        joints[jname] = (jd["pattern"], int(jd["direction"]))
+        pf = jd.get("PF", {})
+        if not isinstance(pf, dict):
+            raise InputError("expected a table of PF parameters, e.g. { alpha_MLR = 4 }", src,
+                             f"{w}.PF")
+        known = set(spec.models["PF"].parameters) - {"n_in", "side"}
+        _check_keys(pf, known, f"{w}.PF", src)
+        shape = {k: _number(pf, k, f"{w}.PF", src) for k in pf}
+        joints[jname] = (jd["pattern"], int(jd["direction"]), shape)
     return {"name": name, "trigger": trigger,
             "threshold": _number(raw, "threshold", where, src, 4.0),
             "window": _number(raw, "window", where, src, 0.1),
@@ -482,8 +489,12 @@ class ClosedLoop:
         sf = self.cpg.groups["RG"].variables["sigma_f"].get_value()
         ss = self.cpg.groups["RG"].variables["sigma_s"].get_value()
         pulse = np.zeros(2 * J)
-        for jname, (pattern, direction) in program["joints"].items():
+        for jname, (pattern, direction, shape) in program["joints"].items():
             k = self.spec.joint_names.index(jname)
+            for name, value in shape.items():       # the program's PF shape (descending)
+                self.cpg.groups["PF"].variables[name].get_value()[2 * k:2 * k + 2] = value
+                if name == "alpha_MLR" and self.startup is not None:   # the ramp aims there
+                    self._alpha_mlr_full[2 * k:2 * k + 2] = value
             pat = program["patterns"][pattern]
             sf[2 * k:2 * k + 2] = pat["sigma_f"]
             ss[2 * k:2 * k + 2] = pat["sigma_s"]

@@ -105,3 +105,39 @@ def test_at_landing_limits_the_reset_to_some_joints(tmp_path):
     hip, roll = 2 * names.index("LHipPitch"), 2 * names.index("LHipRoll")
     assert np.any(drive[late, hip] != 0), summary    # there were landings
     assert np.all(drive[late, roll] == 0)
+
+
+def test_motor_program_sets_the_pf_shape_of_its_joints(tmp_path):
+    """A recovery program's joint may carry PF parameters (here the slope control
+    alpha_MLR): they take effect at the switch, on that joint only."""
+    old = 'LHipPitch = { pattern = "quiescent", direction = 1 }'
+    assert old in BASE
+    text = BASE.replace(old, 'LHipPitch = { pattern = "quiescent", direction = 1, '
+                             'PF = { alpha_MLR = 6.0 } }')
+    out = tmp_path / "run"
+    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out", str(out),
+               "--duration", "1.6", "--push", "34:0.1:1.1"])
+    assert rc == 0
+    s = json.loads((out / "summary.json").read_text())
+    switched = s["program_switched_at_s"]
+    assert switched is not None and 1.1 <= switched <= 1.3
+    rec = load(out / "recording.npz")
+    names = list(rec["cpg_joint_names"])
+    t, a = rec["t"], rec["PF_alpha_MLR"]
+    hip, other = 2 * names.index("LHipPitch"), 2 * names.index("RHipPitch")
+    before, after = t < switched - 0.02, t > switched + 0.02
+    assert np.all(a[before, hip] == pytest.approx(1.0))
+    assert np.all(a[after, hip] == pytest.approx(6.0))
+    assert np.all(a[after, hip + 1] == pytest.approx(6.0))
+    assert np.all(a[:, other] == pytest.approx(1.0))
+
+
+def test_motor_program_with_an_unknown_pf_parameter_is_an_error(tmp_path, capsys):
+    old = 'LHipPitch = { pattern = "quiescent", direction = 1 }'
+    text = BASE.replace(old, 'LHipPitch = { pattern = "quiescent", direction = 1, '
+                             'PF = { slope = 6.0 } }')
+    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out",
+               str(tmp_path / "run"), "--duration", "0.2"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "programs.recovery.joints.LHipPitch.PF.slope" in err and "alpha_MLR" in err
