@@ -1,6 +1,7 @@
 """The shipped network files: each validates and builds; the quarter-phase walking
 circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle from
-the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml."""
+the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml; the
+experimental nao_walking_stride.toml (slow) takes longer steps than the quarter circuit."""
 import json
 
 import pytest
@@ -68,6 +69,21 @@ def test_quarter_network_walks_further_than_the_default_in_60s(tmp_path):
         assert not s["fell"], net
         dist[net] = s["distance_m"]
     assert dist["nao_walking_quarter"] > 2 * dist["nao_walking"]
+
+
+@pytest.mark.slow
+def test_stride_network_takes_longer_steps_than_the_quarter(tmp_path):
+    """nao_walking_stride (experimental): over 20 s its steps are more than twice as
+    long as nao_walking_quarter's, and it is faster."""
+    s = {}
+    for net in ("nao_walking_quarter", "nao_walking_stride"):
+        out = tmp_path / net
+        assert main(["walk", "--network", net, "--duration", "20", "--out", str(out)]) == 0
+        s[net] = json.loads((out / "summary.json").read_text())
+        assert not s[net]["fell"], net
+    q, w = s["nao_walking_quarter"], s["nao_walking_stride"]
+    assert w["step_length_m"] > 2 * q["step_length_m"]
+    assert w["mean_speed_mps"] > q["mean_speed_mps"]
 
 
 # ------------------------------------------------------------- [body] and --sole-spin
