@@ -229,7 +229,7 @@ def test_flat_60s_walks_forward_and_straight(flat60):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: 0.050 m/s and 1.1 cm steps at 4.75 steps/s were "
+@pytest.mark.xfail(reason="not reached: 0.050 m/s and 1.4 cm steps at 3.48 steps/s were "
                           "measured (seed 0, 60 s): short fast steps", strict=False)
 def test_flat_60s_speed_and_step_length(flat60):
     rc, out, s = flat60
