@@ -252,7 +252,7 @@ def read_program(spec, name):
         if not isinstance(pf, dict):
             raise InputError("expected a table of PF parameters, e.g. { alpha_MLR = 4 }", src,
                              f"{w}.PF")
-        known = set(spec.models["PF"].parameters) - {"n_in", "side"}
+        known = set(spec.models["PF"].parameters) - {"n_in"}    # n_in is set by the builder
         _check_keys(pf, known, f"{w}.PF", src)
         shape = {k: _number(pf, k, f"{w}.PF", src) for k in pf}
         joints[jname] = (jd["pattern"], int(jd["direction"]), shape)
