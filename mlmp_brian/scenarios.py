@@ -73,7 +73,7 @@ SCENARIOS = {
     "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "
                        "(alpha_MLR = -0.2, theta_MLR = 0.15; Sect. 5.2.2)",
                        duration=30.0, slope_deg=UPHILL_SLOPE_DEG, slope_modulation=True,
-                       network="nao_walking"),
+                       network="nao_walking_uphill"),
     "long": Scenario("long", "250 s on flat ground and the Poincaré analysis of torso "
                      "inclination (Sect. 5.2.3, Figs. 10-11)", duration=250.0, poincare=True,
                      network="nao_walking"),

@@ -253,11 +253,20 @@ def test_uphill_without_modulation_does_worse(uphill_pair):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: with the modulation the robot falls backwards after "
-                          "about 4.6 s (without it after 0.8 s)", strict=False)
 def test_uphill_30s_up_the_slope(uphill_pair):
     (rc, _, with_mod), _ = uphill_pair
-    assert not with_mod["fell"] and with_mod["distance_m"] > 0
+    assert not with_mod["fell"] and with_mod["distance_m"] > 0.3    # seeds 0-9: 0.5-0.8 m
+
+
+def test_uphill_network_stands_on_the_slope_only_with_the_modulation(tmp_path):
+    """Three seconds up 11 deg: with the paper's ankle modulation the uphill circuit
+    stays up and is not sliding down; without it the robot falls backwards (0.6 s)."""
+    rc, _, with_mod = _walk(tmp_path, "--scenario", "uphill", "--duration", "3", name="with")
+    rc2, _, without = _walk(tmp_path, "--scenario", "uphill", "--duration", "3",
+                            "--no-slope-modulation", name="without")
+    assert rc == 0 and rc2 == 0
+    assert not with_mod["fell"] and with_mod["distance_m"] > -0.02
+    assert without["fell"] and without["fall_time_s"] < 2.0
 
 
 @pytest.mark.slow
