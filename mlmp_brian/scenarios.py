@@ -64,10 +64,11 @@ def phase_reset_force(mass_kg):
 
 
 # Each scenario runs the circuit that does it best today (measured in the README,
-# "Walking"): nao_walking_quarter walks on flat ground, but it falls backwards within a
-# second on the 11 deg slope (its ankle leaves the slope's starting posture for the flat
-# one at the first tick) and at 151 s of the long run, where nao_walking (which barely
-# steps) stays up longer; --network chooses either for any scenario.
+# "Walking"): nao_walking_quarter walks fastest on flat ground but falls backwards
+# within a second on the 11 deg slope and at 151 s of the long run;
+# nao_walking_uphill climbs the slope with the paper's ankle modulation and stays up
+# the 250 s; nao_walking (which barely steps) stays up longest after the push;
+# --network chooses any of them for any scenario.
 SCENARIOS = {
     "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
     "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "
@@ -76,7 +77,7 @@ SCENARIOS = {
                        network="nao_walking_uphill"),
     "long": Scenario("long", "250 s on flat ground and the Poincaré analysis of torso "
                      "inclination (Sect. 5.2.3, Figs. 10-11)", duration=250.0, poincare=True,
-                     network="nao_walking"),
+                     network="nao_walking_uphill"),
     "push": Scenario("push", "a 34 N push for 0.1 s at t = 9 s from behind; the accelerometer "
                      "switches to the recovery motor program (Sect. 5.3, Fig. 12)",
                      duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking"),
