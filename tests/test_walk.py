@@ -255,7 +255,7 @@ def test_uphill_without_modulation_does_worse(uphill_pair):
 @pytest.mark.slow
 def test_uphill_30s_up_the_slope(uphill_pair):
     (rc, _, with_mod), _ = uphill_pair
-    assert not with_mod["fell"] and with_mod["distance_m"] > 0.3    # seeds 0-9: 0.5-0.8 m
+    assert not with_mod["fell"] and with_mod["distance_m"] > 0.3    # seeds 0-8: 0.58-0.87 m
 
 
 def test_uphill_network_stands_on_the_slope_only_with_the_modulation(tmp_path):
