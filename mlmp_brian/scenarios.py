@@ -66,9 +66,9 @@ def phase_reset_force(mass_kg):
 # Each scenario runs the circuit that does it best today (measured in the README,
 # "Walking"): nao_walking_quarter walks fastest on flat ground but falls backwards
 # within a second on the 11 deg slope and at 151 s of the long run;
-# nao_walking_uphill climbs the slope with the paper's ankle modulation and stays up
-# the 250 s; nao_walking (which barely steps) stays up longest after the push;
-# --network chooses any of them for any scenario.
+# nao_walking_uphill climbs the slope with the paper's ankle modulation, stays up the
+# 250 s and stays up longest after the push (it still falls); --network chooses any
+# circuit for any scenario.
 SCENARIOS = {
     "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
     "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "
@@ -80,7 +80,7 @@ SCENARIOS = {
                      network="nao_walking_uphill"),
     "push": Scenario("push", "a 34 N push for 0.1 s at t = 9 s from behind; the accelerometer "
                      "switches to the recovery motor program (Sect. 5.3, Fig. 12)",
-                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking"),
+                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking_uphill"),
     "phase-reset": Scenario("phase-reset", "Fig. 8: the same push held for a whole step, with "
                             "and without phase resetting (force scaled by mass from 10 N on "
                             "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False),

@@ -287,8 +287,8 @@ def test_push_triggers_the_recovery_program(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: with the recovery program the robot falls 0.7 s after "
-                          "the 34 N push (without it after 0.6 s)", strict=False)
+@pytest.mark.xfail(reason="not reached: with the recovery program the robot falls 0.9 s after "
+                          "the 34 N push (without it after 1.9 s)", strict=False)
 def test_push_with_reflex_stands_5s_later(tmp_path):
     rc, out, s = _walk(tmp_path, "--scenario", "push")
     assert s["standing_5s_after_push"]
