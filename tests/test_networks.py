@@ -1,7 +1,8 @@
 """The shipped network files: each validates and builds; the quarter-phase walking
 circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle from
 the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml; the
-experimental nao_walking_stride.toml (slow) takes longer steps than the quarter circuit."""
+experimental nao_walking_stride.toml (slow) takes longer steps than the quarter circuit;
+the mirrored form of the ankle PF that nao_walking_uphill.toml uses is the same function."""
 import json
 
 import pytest
@@ -126,3 +127,39 @@ def test_bad_sole_spin_option_exit_2(tmp_path, capsys):
     rc = main(["walk", "--duration", "0.1", "--sole-spin", "-1", "--out", str(tmp_path / "r")])
     assert rc == 2
     assert "--sole-spin" in capsys.readouterr().err
+
+
+# ------------------------------------------------------------- the mirrored ankle PF
+def test_mirrored_ankle_pf_walks_exactly_like_the_plain_one(tmp_path):
+    """Eq. 9 with alpha_MLR = -1 and every weight onto the PF negated is the same
+    function as alpha_MLR = +1 with the weights as drawn (nao_walking_uphill's ankle
+    relies on it): two seconds of the quarter circuit give the same joint targets."""
+    import re
+
+    import numpy as np
+
+    net = (networks_dir() / "nao_walking_quarter.toml").read_text()
+    table = (networks_dir() / "tables" / "ankle_pitch_walk.toml").read_text()
+    flipped = []
+    for line in table.splitlines():
+        if re.match(r"(RG-E|RG-F|GB|GF|FB|FF) =", line):
+            line = re.sub(r"(PF-[EF]) = (-?[\d.]+)",
+                          lambda m: f"{m.group(1)} = {-float(m.group(2))}", line)
+        flipped.append(line)
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "mirrored.toml").write_text("\n".join(flipped) + "\n")
+    alpha = re.search(r'table = "ankle_pitch_walk".*?parameters.PF = \{ alpha = ([\d.]+) \}',
+                      net, re.S).group(1)
+    mirrored = net.replace('table = "ankle_pitch_walk"', 'table = "mirrored"').replace(
+        f"parameters.PF = {{ alpha = {alpha} }}",
+        f"parameters.PF = {{ alpha = {alpha}, alpha_MLR = -1 }}")
+    assert mirrored.count("alpha_MLR = -1") == 2
+    (tmp_path / "mirrored.toml").write_text(mirrored)
+    targets = {}
+    for name, network in (("plain", "nao_walking_quarter"),
+                          ("mirrored", str(tmp_path / "mirrored.toml"))):
+        out = tmp_path / name
+        assert main(["walk", "--network", network, "--duration", "2", "--out", str(out)]) == 0
+        targets[name] = load(out / "recording.npz")["target"]
+    same = np.allclose(targets["plain"], targets["mirrored"], rtol=0, atol=1e-9)
+    assert same, np.abs(targets["plain"] - targets["mirrored"]).max()
