@@ -29,7 +29,7 @@ POPULATIONS = {"RG": True, "PF": True, "MN": True, "SN": False, "JOINT": False}
 LAYER_ROLES = ("RG-E", "RG-F", "PF-E", "PF-F", "MN-E", "MN-F")
 _TOP_KEYS = {"network", "populations", "parameters", "joints", "coupling", "reset",
              "programs", "startup", "body"}   # reset, programs, startup, body: closed loop
-_NETWORK_KEYS = {"name", "description", "dt", "method"}
+_NETWORK_KEYS = {"name", "description", "dt", "method", "extends"}
 _JOINT_KEYS = {"table", "M", "sign", "range", "posture", "sensors", "parameters", "nao",
                "side", "label"}
 _SENSOR_KEYS = {"signal", "kind", "alpha", "theta", "value"}
@@ -152,6 +152,49 @@ def _read_toml(path):
         raise InputError(f"not valid TOML: {exc}", path) from None
 
 
+def _merged(over, base):
+    """``over`` laid over ``base``: tables merge key by key, anything else replaces."""
+    out = dict(base)
+    for key, value in over.items():
+        if isinstance(value, dict) and isinstance(out.get(key), dict):
+            out[key] = _merged(value, out[key])
+        else:
+            out[key] = value
+    return out
+
+
+def _read_network(path, seen=()):
+    """A network file's tables, with ``[network] extends = "BASE"`` resolved.
+
+    The file's tables are laid over BASE's (a shipped name, or a path relative to
+    the file): ``[joints.X]`` or ``[joints.X.sensors]`` need state only what differs;
+    a list such as ``[[coupling]]`` replaces BASE's whole list.  Tables, equations and
+    relative paths are looked up next to the extending file.
+    """
+    data = _read_toml(path)
+    net = _expect_table(data.get("network", {}), path, "network")
+    base = net.get("extends")
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise InputError("expected the name or path of a network file", path,
+                         "network.extends")
+    base_path = Path(path).parent / base
+    if not base_path.suffix or not base_path.exists():
+        base_path = find_network(base)
+    if not base_path.exists():
+        raise InputError(f"network {base!r} not found (looked next to the file and among "
+                         "the shipped networks)", path, "network.extends")
+    key = base_path.resolve()
+    if key in seen or key == Path(path).resolve():
+        raise InputError(f"network {base!r} extends itself (through {len(seen)} files)", path,
+                         "network.extends")
+    parent = _read_network(base_path, seen + (Path(path).resolve(),))
+    parent.get("network", {}).pop("extends", None)
+    data["network"] = {k: v for k, v in net.items() if k != "extends"}
+    return _merged(data, parent)
+
+
 def _params(pop, values, model, src, where):
     _expect_table(values, src, where)
     out = {}
@@ -181,8 +224,7 @@ def load_network(name_or_path, overrides=None):
         For anything malformed, naming the file and key.
     """
     path = find_network(name_or_path)
-    data = _read_toml(path)
-    data = copy.deepcopy(data)
+    data = copy.deepcopy(_read_network(path))
     _unknown(data, _TOP_KEYS, path, "")
     net = _expect_table(data.get("network", {}), path, "network")
     _unknown(net, _NETWORK_KEYS, path, "network.")

@@ -163,3 +163,32 @@ def test_mirrored_ankle_pf_walks_exactly_like_the_plain_one(tmp_path):
         targets[name] = load(out / "recording.npz")["target"]
     same = np.allclose(targets["plain"], targets["mirrored"], rtol=0, atol=1e-9)
     assert same, np.abs(targets["plain"] - targets["mirrored"]).max()
+
+
+# ------------------------------------------------------------- [network] extends
+def test_extends_lays_the_file_over_its_base(tmp_path):
+    from mlmp_brian.network import load_network
+    (tmp_path / "child.toml").write_text(
+        '[network]\nname = "child"\nextends = "nao_walking_quarter"\n'
+        '[joints.LAnklePitch]\nposture = -0.3\n'
+        '[joints.LAnklePitch.sensors]\nGB = { theta = 9.0 }\n')
+    base = load_network("nao_walking_quarter")
+    child = load_network(tmp_path / "child.toml")
+    assert child.name == "child" and "extends" not in child.raw["network"]
+    gb = child.raw["joints"]["LAnklePitch"]["sensors"]["GB"]
+    assert gb["theta"] == 9.0 and gb["signal"] == "force_rear:left"     # merged key by key
+    assert child.raw["joints"]["LAnklePitch"]["posture"] == -0.3
+    assert child.raw["joints"]["RAnklePitch"] == base.raw["joints"]["RAnklePitch"]
+    assert child.raw["coupling"] == base.raw["coupling"]
+    assert child.raw["programs"] == base.raw["programs"]
+
+
+@pytest.mark.parametrize("extends, needle", [("no_such_network", "not found"),
+                                             ("child.toml", "extends itself"),
+                                             ("1", "expected the name")])
+def test_bad_extends_exit_2(tmp_path, capsys, extends, needle):
+    value = extends if extends == "1" else f'"{extends}"'
+    (tmp_path / "child.toml").write_text(f'[network]\nname = "child"\nextends = {value}\n')
+    rc = main(["network", "check", str(tmp_path / "child.toml")])
+    err = capsys.readouterr().err
+    assert rc == 2 and needle in err and "network.extends" in err
