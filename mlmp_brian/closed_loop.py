@@ -172,17 +172,43 @@ def read_body(spec):
     """The ``[body]`` table: contact settings of the body a network was tuned with.
 
     ``sole_spin`` (m, default 0): torsional (spinning) friction of each sole
-    contact point, see :class:`mlmp_brian.body.NaoBody`."""
+    contact point, see :class:`mlmp_brian.body.NaoBody`.  ``start`` (default
+    ``"default"``): the robot starts in the body's walking posture
+    (:data:`mlmp_brian.body.WALKING_POSTURE`); ``"network"`` starts it in the
+    network's joint postures instead (the other NAO joints keep the walking
+    posture's), so that a circuit with another posture does not jump at t = 0."""
     raw = spec.raw.get("body", {})
     src = spec.path
     if not isinstance(raw, dict):
         raise InputError("expected a table", src, "body")
-    _check_keys(raw, {"sole_spin"}, "body", src)
+    _check_keys(raw, {"sole_spin", "start"}, "body", src)
     spin = _number(raw, "sole_spin", "body", src, 0.0)
     if spin < 0:
         raise InputError(f"expected a torsional friction >= 0 m, got {spin}", src,
                          "body.sole_spin")
-    return {"sole_spin": spin}
+    start = raw.get("start", "default")
+    if start not in ("default", "network"):
+        raise InputError(f"expected \"default\" or \"network\", got {start!r}", src,
+                         "body.start")
+    return {"sole_spin": spin, "start": start}
+
+
+def start_posture(spec, slope_deg=0.0):
+    """The robot's initial joint angles for ``[body] start = "network"``: the walking
+    posture with every driven NAO joint at its CPG joint's posture; on a slope the
+    ankle pitch is turned by the slope, as :class:`~mlmp_brian.body.NaoBody` does."""
+    import math
+
+    from mlmp_brian.body import WALKING_POSTURE
+    posture = dict(WALKING_POSTURE)
+    for j in spec.joints:
+        nao = j.extra.get("nao", [j.name])
+        for n in ([nao] if isinstance(nao, str) else nao):
+            posture[n] = j.posture
+    for side in "LR":
+        posture[side + "AnklePitch"] = posture.get(side + "AnklePitch", 0.0) - \
+            math.radians(slope_deg)
+    return posture
 
 
 def read_startup(spec):
@@ -303,7 +329,9 @@ class ClosedLoop:
             body["sole_spin"] = config.sole_spin
         self.body = NaoBody(slope_deg=config.slope_deg, friction=config.friction,
                             control_dt=cdt, physics_dt=config.physics_dt,
-                            sole_spin=body["sole_spin"])
+                            sole_spin=body["sole_spin"],
+                            posture=start_posture(spec, config.slope_deg)
+                            if body["start"] == "network" else None)
         try:
             for push in config.pushes:
                 self.body.add_push(*push)

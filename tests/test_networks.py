@@ -114,6 +114,7 @@ def test_body_table_and_option_reach_the_body_and_the_summary(tmp_path):
     ("[body]\nsole_spin = -0.01\n", "body.sole_spin"),
     ("[body]\nsole_spin = '1 cm'\n", "body.sole_spin"),
     ("[body]\nsole_friction = 1\n", "sole_friction"),
+    ("[body]\nstart = 'crouch'\n", "body.start"),
 ])
 def test_bad_body_table_exit_2(tmp_path, capsys, section, needle):
     net = _net_with_body(tmp_path, section)
@@ -121,6 +122,27 @@ def test_bad_body_table_exit_2(tmp_path, capsys, section, needle):
     assert rc == 2
     err = capsys.readouterr().err
     assert needle in err and "net.toml" in err
+
+
+def test_body_start_network_places_the_robot_in_the_network_posture(tmp_path):
+    """[body] start = "network": the first recorded joint angles are the network's
+    postures (here a knee bent 0.2 rad more), not the body's default walking posture."""
+    import numpy as np
+    text = (networks_dir() / "nao_walking.toml").read_text()
+    head, knee = text.split("[joints.LKneePitch]\n", 1)
+    assert "\nposture = 0.7\n" in knee.split("[joints.RKneePitch]")[0]
+    text = head + "[joints.LKneePitch]\n" + knee.replace("\nposture = 0.7\n", "\nposture = 0.9\n", 1)
+    knees = {}
+    for start in ("default", "network"):
+        path = tmp_path / f"{start}.toml"
+        path.write_text(text + f'\n[body]\nstart = "{start}"\n')
+        out = tmp_path / start
+        assert main(["walk", "--network", str(path), "--duration", "0.03", "--out", str(out)]) == 0
+        rec = np.load(out / "recording.npz")
+        names = [str(n) for n in rec["body_joint_names"]]
+        knees[start] = float(rec["q"][0, names.index("LKneePitch")])
+    assert knees["network"] == pytest.approx(0.9, abs=0.02)
+    assert knees["default"] < 0.8       # started at 0.7 and moving towards 0.9
 
 
 def test_bad_sole_spin_option_exit_2(tmp_path, capsys):
