@@ -13,7 +13,7 @@ from mlmp_brian import __version__
 from mlmp_brian.errors import InputError
 
 #: subcommand modules, in the order ``mlmp --help`` lists them
-COMMANDS = ("cell", "figure", "network", "stand", "walk", "sweep")
+COMMANDS = ("cell", "figure", "network", "stand", "walk", "open_loop", "sweep")
 
 
 class _Parser(argparse.ArgumentParser):

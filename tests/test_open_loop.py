@@ -1,0 +1,86 @@
+"""``mlmp open-loop``: kinematic joint programs on the body, without the CPG."""
+import json
+
+import numpy as np
+import pytest
+
+from mlmp_brian.cli import main
+from mlmp_brian import open_loop
+
+
+def _summary(out):
+    return json.loads((out / "summary.json").read_text())
+
+
+def test_fast_gait_walks_the_body_at_the_papers_speed(tmp_path):
+    """The shipped open-loop gait moves the body forward at about 0.1 m/s (the
+    paper's speed) without falling: the body itself can walk that fast."""
+    out = tmp_path / "fast"
+    assert main(["open-loop", "--gait", "fast", "--duration", "12", "--out", str(out)]) == 0
+    s = _summary(out)
+    assert not s["fell"]
+    assert s["mean_speed_mps"] > 0.07
+    assert s["steps"] > 30
+    assert abs(s["lateral_drift_m"]) < 0.15 * s["distance_m"]
+    assert s["parameters"]["gait_values"]["period_s"] == pytest.approx(0.4917, abs=1e-3)
+    series = np.load(out / "series.npz")
+    assert series["target"].shape == (len(series["t"]), len(open_loop.JOINTS))
+    assert (out / "open_loop.png").stat().st_size > 0
+
+
+def test_a_reactive_step_catches_the_papers_push_that_fells_the_standing_robot(tmp_path):
+    """34 N for 0.1 s from behind: holding the walking posture the robot falls; the
+    shipped step (left leg forward, both knees bent) keeps it up for 5 s after."""
+    rigid, stepped = tmp_path / "rigid", tmp_path / "step"
+    push = ["--push", "34:0.1:1", "--duration", "6.1"]
+    assert main(["open-loop", *push, "--out", str(rigid)]) == 0
+    assert main(["open-loop", "--step", "push_34N", *push, "--out", str(stepped)]) == 0
+    assert _summary(rigid)["fell"] and _summary(rigid)["fall_time_s"] < 3.0
+    s = _summary(stepped)
+    assert not s["fell"] and s["simulated_s"] >= 6.09
+    assert s["distance_m"] > 0.1           # it stepped forward
+
+
+def test_mirrored_step_swaps_the_legs():
+    step = open_loop.load_program("steps", "push_34N")
+    t = step["delay_s"] + 0.01
+    q, m = np.array(open_loop.step_targets(step, t)), np.array(open_loop.step_targets(step, t, True))
+    assert np.allclose(m[[0, 2, 4]], q[[1, 3, 5]]) and np.allclose(m[[1, 3, 5]], q[[0, 2, 4]])
+    assert np.allclose(m[6:], -q[6:])
+    assert not np.allclose(q[0], q[1])
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--gait", "moonwalk"], "unknown gait 'moonwalk'"),
+    (["--gait", "fast", "--set", "speed=1"], "unknown key 'speed'"),
+    (["--gait", "fast", "--set", "period_s=abc"], "--set"),
+    (["--gait", "fast", "--set", "period_s=0"], "period_s"),
+    (["--step", "push_34N"], "--push"),
+    (["--set", "period_s=1"], "--set"),
+    (["--sole-spin", "-1"], "--sole-spin"),
+])
+def test_bad_open_loop_input_exit_2(tmp_path, capsys, args, needle):
+    rc = main(["open-loop", *args, "--duration", "0.1", "--out", str(tmp_path / "r")])
+    assert rc == 2
+    assert needle in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("content, needle", [
+    ("{not json", "not valid JSON"),
+    ('{"gaits": {"g": {"period_s": 1}}}', "missing keys"),
+    ('{"gaits": {"g": {"period_s": 1, "hip_amp": 0, "knee_amp": 0, "knee_phase": 0, '
+     '"roll_amp": 0, "roll_phase": 0, "lean": 0, "ankle_comp": 0, "knee_bend": 0, "tilt": 1}}}',
+     "unknown keys ['tilt']"),
+    ('{"gaits": {"g": {"period_s": "1 s", "hip_amp": 0, "knee_amp": 0, "knee_phase": 0, '
+     '"roll_amp": 0, "roll_phase": 0, "lean": 0, "ankle_comp": 0, "knee_bend": 0}}}',
+     "gaits.g.period_s"),
+])
+def test_bad_programs_file_names_the_file_and_key(tmp_path, capsys, content, needle):
+    path = tmp_path / "programs.json"
+    path.write_text(content)
+    rc = main(["open-loop", "--programs", str(path), "--gait", "g", "--duration", "0.1",
+               "--out", str(tmp_path / "r")])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert needle in err and "programs.json" in err
+    assert not (tmp_path / "r" / "summary.json").exists()
