@@ -12,7 +12,7 @@ import sys
 from mlmp_brian import __version__
 from mlmp_brian.errors import InputError
 
-#: subcommand modules, in the order ``mlmp --help`` lists them
+#: subcommand modules (``open_loop`` is ``mlmp open-loop``), in the order ``mlmp --help`` lists them
 COMMANDS = ("cell", "figure", "network", "stand", "walk", "open_loop", "sweep")
 
 
