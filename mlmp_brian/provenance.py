@@ -41,6 +41,17 @@ def provenance(seed=None, parameters=None, **extra):
     return info
 
 
+def output_folder(path):
+    """Create the output folder ``path`` (and its parents); an existing file there is
+    an :class:`~mlmp_brian.errors.InputError`.  Returns it as a :class:`Path`."""
+    from mlmp_brian.errors import InputError
+    out = Path(path)
+    if out.exists() and not out.is_dir():
+        raise InputError("output path exists and is not a folder", source=out)
+    out.mkdir(parents=True, exist_ok=True)
+    return out
+
+
 @contextlib.contextmanager
 def atomic_path(path):
     """Yield a temporary path beside ``path``; rename it to ``path`` on success.

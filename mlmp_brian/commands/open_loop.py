@@ -56,13 +56,10 @@ def _overrides(items):
 
 
 def plot(series, path, title):
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
     from mlmp_brian.open_loop import JOINTS
-    from mlmp_brian.provenance import atomic_path
+    from mlmp_brian.walk_plots import _plt, _save
 
+    plt = _plt()
     t = series["t"]
     fig, axes = plt.subplots(3, 1, figsize=(8, 7), sharex=True)
     com = series["com"] - series["com"][0]
@@ -84,10 +81,7 @@ def plot(series, path, title):
     axes[2].set_xlabel("time (s)")
     axes[2].legend(loc="best", fontsize=7, ncol=2)
     fig.suptitle(title)
-    fig.tight_layout()
-    with atomic_path(path) as tmp:
-        fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
+    _save(fig, path)
 
 
 def run(args):
@@ -98,7 +92,8 @@ def run(args):
 
     from mlmp_brian import open_loop
     from mlmp_brian.commands.stand import parse_push
-    from mlmp_brian.provenance import atomic_path, dumps_line, provenance, write_json
+    from mlmp_brian.provenance import atomic_path, dumps_line, output_folder, provenance, \
+        write_json
 
     pushes = [parse_push(x) for x in args.push]
     if not (math.isfinite(args.sole_spin) and args.sole_spin >= 0):
@@ -113,10 +108,7 @@ def run(args):
         gait = open_loop.load_program("gaits", args.gait, path, over)
     if args.step is not None:
         step = open_loop.load_program("steps", args.step, path, over if gait is None else None)
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("output path exists and is not a folder", source=out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out)
     quiet = (not sys.stderr.isatty()) or os.environ.get("CI", "").lower() in ("1", "true")
     with tqdm(total=int(round(args.duration / 0.01)), unit="tick", disable=quiet,
               leave=False) as bar:

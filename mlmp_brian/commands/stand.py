@@ -146,15 +146,10 @@ def plot(series, path, title):
 
 
 def run(args):
-    from pathlib import Path
-
-    from mlmp_brian.provenance import dumps_line, provenance, write_json
+    from mlmp_brian.provenance import dumps_line, output_folder, provenance, write_json
 
     pushes = [parse_push(x) for x in args.push]
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise InputError("output path exists and is not a folder", source=out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out)
     summary, series = simulate(args.duration, args.slope, args.friction, pushes,
                                video_dir=out if args.video else None)
     plot(series, out / "stand.png",

@@ -224,16 +224,11 @@ def _plots(rec, facts, out, title):
 
 
 def run(args):
-    from pathlib import Path
-
     from mlmp_brian import walk_plots
-    from mlmp_brian.provenance import write_json
+    from mlmp_brian.provenance import output_folder, write_json
 
     sc, spec, config, settings = prepare(args)
-    out = Path(args.out or f"runs/walk-{sc.name}")
-    if out.exists() and not out.is_dir():
-        raise InputError("output path exists and is not a folder", source=out)
-    out.mkdir(parents=True, exist_ok=True)
+    out = output_folder(args.out or f"runs/walk-{sc.name}")
 
     if sc.compare_phase_resetting:
         return _run_phase_reset(sc, spec, config, settings, args, out)
