@@ -63,6 +63,7 @@ STEP_KEYS = ("delay_s", "hip_fwd", "hip_back", "knee_lift", "lift_s", "knee_land
              "ankle_back", "roll", "knee_back")
 #: the posture the programs move around: the body's walking posture (hip, knee, ankle pitch)
 HIP, KNEE, ANKLE = -0.4, 0.7, -0.35
+POSTURE = (HIP, HIP, KNEE, KNEE, ANKLE, ANKLE, 0.0, 0.0, 0.0, 0.0)
 
 
 def programs_path():
@@ -133,7 +134,7 @@ def step_targets(s, since_push, mirror=False):
     """Joint targets of step ``s`` at ``since_push`` s after the push started (the
     walking posture before ``delay_s``)."""
     if since_push < s["delay_s"]:
-        q = [HIP, HIP, KNEE, KNEE, ANKLE, ANKLE, 0.0, 0.0, 0.0, 0.0]
+        q = list(POSTURE)
     else:
         lift = s["knee_lift"] if since_push < s["delay_s"] + s["lift_s"] else s["knee_land"]
         q = [HIP - s["hip_fwd"], HIP + s["hip_back"], KNEE + lift, KNEE + s["knee_back"],
@@ -187,7 +188,7 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
             elif gait is not None:
                 q = gait_targets(gait, t)
             else:
-                q = step_targets({"delay_s": math.inf}, 0.0)
+                q = POSTURE
             body.set_targets((JOINTS, q))
             body.step()
             s = body.sensors()
