@@ -193,6 +193,12 @@ def read_body(spec):
     return {"sole_spin": spin, "start": start}
 
 
+def nao_joints(joint):
+    """The NAO joint names a CPG joint drives (its ``nao`` key; default its own name)."""
+    nao = joint.extra.get("nao", [joint.name])
+    return [nao] if isinstance(nao, str) else list(nao)
+
+
 def start_posture(spec, slope_deg=0.0):
     """The robot's initial joint angles for ``[body] start = "network"``: the walking
     posture with every driven NAO joint at its CPG joint's posture; on a slope the
@@ -202,8 +208,7 @@ def start_posture(spec, slope_deg=0.0):
     from mlmp_brian.body import WALKING_POSTURE
     posture = dict(WALKING_POSTURE)
     for j in spec.joints:
-        nao = j.extra.get("nao", [j.name])
-        for n in ([nao] if isinstance(nao, str) else nao):
+        for n in nao_joints(j):
             posture[n] = j.posture
     for side in "LR":
         posture[side + "AnklePitch"] = posture.get(side + "AnklePitch", 0.0) - \
@@ -358,10 +363,7 @@ class ClosedLoop:
         # CPG joint k -> NAO joints
         names, src = [], []
         for k, j in enumerate(spec.joints):
-            nao = j.extra.get("nao", [j.name])
-            if isinstance(nao, str):
-                nao = [nao]
-            for n in nao:
+            for n in nao_joints(j):
                 body.index(n)      # InputError for an unknown NAO joint
                 if n in names:
                     raise InputError(f"NAO joint {n} is driven by two CPG joints", spec.path,
