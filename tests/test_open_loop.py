@@ -28,6 +28,18 @@ def test_fast_gait_walks_the_body_at_the_papers_speed(tmp_path):
     assert (out / "open_loop.png").stat().st_size > 0
 
 
+def test_paper_gait_makes_the_papers_steps(tmp_path):
+    """The shipped `paper` gait: steps of 5-9 cm (paper: 7 cm) at 0.07-0.13 m/s, no
+    fall, straight: the body can take the paper's steps."""
+    out = tmp_path / "paper"
+    assert main(["open-loop", "--gait", "paper", "--duration", "15", "--out", str(out)]) == 0
+    s = _summary(out)
+    assert not s["fell"]
+    assert 0.05 <= s["step_length_m"] <= 0.09
+    assert 0.07 <= s["mean_speed_mps"] <= 0.13
+    assert abs(s["lateral_drift_m"]) < 0.15 * s["distance_m"]
+
+
 def test_a_reactive_step_catches_the_papers_push_that_fells_the_standing_robot(tmp_path):
     """34 N for 0.1 s from behind: holding the walking posture the robot falls; the
     shipped step (left leg forward, both knees bent) keeps it up for 5 s after."""

@@ -21,7 +21,7 @@ def register(subparsers):
                     "reactive step after a push. Without --gait the robot holds the walking "
                     "posture. Writes DIR/summary.json, DIR/series.npz and DIR/open_loop.png.")
     parser.add_argument("--gait", default=None, metavar="NAME",
-                        help="a gait of the programs file (shipped: fast, long_step)")
+                        help="a gait of the programs file (shipped: paper, fast)")
     parser.add_argument("--step", default=None, metavar="NAME",
                         help="a reactive step taken after the first push (shipped: push_34N)")
     parser.add_argument("--mirror", action="store_true", help="step with the right leg")
