@@ -1,8 +1,8 @@
 """The shipped network files: each validates and builds; the quarter-phase walking
 circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle from
 the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml; the
-experimental nao_walking_stride.toml (slow) takes longer steps than the quarter circuit;
-the mirrored form of the ankle PF that nao_walking_uphill.toml uses is the same function."""
+experimental nao_walking_stride.toml and nao_walking_long_steps.toml (slow) take longer
+steps than the quarter circuit; the mirrored form of the ankle PF that nao_walking_uphill.toml uses is the same function."""
 import json
 
 import pytest
@@ -85,6 +85,23 @@ def test_stride_network_takes_longer_steps_than_the_quarter(tmp_path):
     q, w = s["nao_walking_quarter"], s["nao_walking_stride"]
     assert w["step_length_m"] > 2 * q["step_length_m"]
     assert w["mean_speed_mps"] > q["mean_speed_mps"]
+
+
+@pytest.mark.slow
+def test_long_steps_network_takes_longer_steps_faster_than_the_quarter(tmp_path):
+    """nao_walking_long_steps (experimental, the quarter circuit at the open-loop
+    `paper` gait's cycle): over 30 s (seed 0) it stays up and its steps are more than
+    twice as long as nao_walking_quarter's, and it is faster."""
+    s = {}
+    for net in ("nao_walking_quarter", "nao_walking_long_steps"):
+        out = tmp_path / net
+        assert main(["walk", "--network", net, "--duration", "30", "--out", str(out)]) == 0
+        s[net] = json.loads((out / "summary.json").read_text())
+        assert not s[net]["fell"], net
+    q, w = s["nao_walking_quarter"], s["nao_walking_long_steps"]
+    assert w["step_length_m"] > 2 * q["step_length_m"]
+    assert w["mean_speed_mps"] > q["mean_speed_mps"]
+    assert w["cadence_steps_per_s"] < 0.6 * q["cadence_steps_per_s"]   # the slower cell
 
 
 # ------------------------------------------------------------- [body] and --sole-spin
