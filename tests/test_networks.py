@@ -2,7 +2,8 @@
 circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle from
 the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml; the
 experimental nao_walking_stride.toml and nao_walking_long_steps.toml (slow) take longer
-steps than the quarter circuit; the mirrored form of the ankle PF that nao_walking_uphill.toml uses is the same function."""
+steps than the quarter circuit; the mirrored form of the ankle PF that
+nao_walking_uphill.toml uses is the same function."""
 import json
 
 import pytest
