@@ -258,8 +258,11 @@ def read_program(spec, name):
                          "programs")
     raw = programs[name]
     where = f"programs.{name}"
-    _check_keys(raw, {"trigger", "threshold", "window", "pulse", "pulse_duration", "patterns",
-                      "joints"}, where, src)
+    _check_keys(raw, {"trigger", "threshold", "window", "rise", "mirror_by_load", "pulse",
+                      "pulse_duration", "patterns", "joints"}, where, src)
+    mirror = raw.get("mirror_by_load", False)
+    if not isinstance(mirror, bool):
+        raise InputError("expected true or false", src, f"{where}.mirror_by_load")
     trigger = raw.get("trigger", "accel_x")
     if trigger not in ("accel_x", "accel_y"):
         raise InputError("expected 'accel_x' or 'accel_y'", src, f"{where}.trigger")
@@ -287,8 +290,14 @@ def read_program(spec, name):
         _check_keys(pf, known, f"{w}.PF", src)
         shape = {k: _number(pf, k, f"{w}.PF", src) for k in pf}
         joints[jname] = (jd["pattern"], int(jd["direction"]), shape)
+    rise = None
+    if "rise" in raw:
+        rise = _number(raw, "rise", where, src)
+        if not rise > 0:
+            raise InputError(f"expected a rise > 0 m/s^2, got {rise}", src, f"{where}.rise")
     return {"name": name, "trigger": trigger,
             "threshold": _number(raw, "threshold", where, src, 4.0),
+            "rise": rise, "mirror_by_load": mirror,
             "window": _number(raw, "window", where, src, 0.1),
             "pulse": _number(raw, "pulse", where, src, 2.0),
             "pulse_duration": _number(raw, "pulse_duration", where, src, 0.05),
@@ -340,6 +349,11 @@ class ClosedLoop:
         try:
             for push in config.pushes:
                 self.body.add_push(*push)
+            # the file's tables first: a bad key is an error before any Brian2 object exists
+            self.reset = read_reset(spec)
+            self.startup = read_startup(spec)
+            self.program = (read_program(spec, "recovery")
+                            if "recovery" in spec.raw.get("programs", {}) else None)
             self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
             self._prepare(recorder)
         except BaseException:
@@ -391,7 +405,6 @@ class ClosedLoop:
                 if info[12].decode() == foot:
                     self._foot_link.append(i)
         # phase resetting and initial pulses
-        self.reset = read_reset(spec)
         pol = self.reset["polarity"]
         self.reset_pattern = np.repeat(pol, 2) * np.tile([1.0, -1.0], J)
         self.landing_pattern = self.reset_pattern * np.repeat(self.reset["landing_mask"], 2)
@@ -400,21 +413,18 @@ class ClosedLoop:
         self._airborne_since = [None, None]
         self._armed = [False, False]
         self.reset_times = []
-        # recovery program
         # gait initiation: alpha_MLR of the PF layer ramps up from 0
-        self.startup = read_startup(spec)
         if self.startup is not None:
             self._alpha_mlr = self.cpg.groups["PF"].variables["alpha_MLR"].get_value()
             self._alpha_mlr_full = self._alpha_mlr.copy()
-        self.program = None
-        if "recovery" in spec.raw.get("programs", {}):
-            self.program = read_program(spec, "recovery")
         self.program_switched_at = None
+        self.program_mirrored = None
         window = 1
         if self.program is not None:
             window = max(1, int(round(self.program["window"] / self.config.control_dt)))
         self._accel_window = np.zeros(window)
         self.accel_mean = 0.0
+        self._accel_prev = 0.0
         # schedule
         self.schedule = sorted(self.config.schedule, key=lambda e: e.time)
         for e in self.schedule:
@@ -513,13 +523,26 @@ class ClosedLoop:
             else:
                 arr[idx] = value
 
-    def switch_program(self, program):
-        """Switch the RG layer to a motor program (paper Sect. 5.3) now."""
+    def switch_program(self, program, sensors=None):
+        """Switch the RG layer to a motor program (paper Sect. 5.3) now.
+
+        A program with ``mirror_by_load`` is written for the left leg as the less
+        loaded one (the leg that can step); when the right sole carries less than
+        the left (``sensors``, default the last tick's), left and right swap."""
         J = self.n_joints
+        joints = program["joints"]
+        self.program_mirrored = False
+        if program.get("mirror_by_load"):
+            s = self.last if sensors is None else sensors
+            if s.fsr[1].sum() < s.fsr[0].sum():
+                swap = {"L": "R", "R": "L"}
+                joints = {swap[n[0]] + n[1:] if n[0] in swap and swap[n[0]] + n[1:] in joints
+                          else n: v for n, v in joints.items()}
+                self.program_mirrored = True
         sf = self.cpg.groups["RG"].variables["sigma_f"].get_value()
         ss = self.cpg.groups["RG"].variables["sigma_s"].get_value()
         pulse = np.zeros(2 * J)
-        for jname, (pattern, direction, shape) in program["joints"].items():
+        for jname, (pattern, direction, shape) in joints.items():
             k = self.spec.joint_names.index(jname)
             for name, value in shape.items():       # the program's PF shape (descending)
                 self.cpg.groups["PF"].variables[name].get_value()[2 * k:2 * k + 2] = value
@@ -638,9 +661,14 @@ class ClosedLoop:
             value = s.accel[0] if self.program["trigger"] == "accel_x" else s.accel[1]
             self._accel_window[self.tick_count % len(self._accel_window)] = value
             self.accel_mean = float(self._accel_window.mean())
+            # a phasic receptor too: a rise of the reading within one tick (the
+            # onset of a push), if the program asks for one
+            rise = self.program["rise"]
+            rose = rise is not None and self.tick_count > 0 and value - self._accel_prev > rise
+            self._accel_prev = value
             if cfg.reflex and self.program_switched_at is None and t > 1.0 and \
-                    self.accel_mean > self.program["threshold"]:
-                self.switch_program(self.program)
+                    (self.accel_mean > self.program["threshold"] or rose):
+                self.switch_program(self.program, s)
         # injected current: pulses on the control clock
         self.i_drive[:] = 0.0
         if self._pulses:

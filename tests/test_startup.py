@@ -141,3 +141,58 @@ def test_motor_program_with_an_unknown_pf_parameter_is_an_error(tmp_path, capsys
     assert rc == 2
     err = capsys.readouterr().err
     assert "programs.recovery.joints.LHipPitch.PF.slope" in err and "alpha_MLR" in err
+
+
+PROGRAM_HEAD = 'window = 0.1            # averaging window (s); foot impacts are one-tick spikes\n'
+
+
+def test_rise_trigger_switches_within_a_tick_of_the_push(tmp_path):
+    """`rise`: the program also switches when the reading rises that much within one
+    tick, which a push's onset does before the windowed mean crosses `threshold`."""
+    assert PROGRAM_HEAD in BASE
+    switched = {}
+    for name, extra in (("mean", ""), ("rise", "rise = 5.0\n")):
+        out = tmp_path / name
+        net = network(tmp_path, BASE.replace(PROGRAM_HEAD, PROGRAM_HEAD + extra), name + ".toml")
+        assert main(["walk", "--network", str(net), "--out", str(out), "--duration", "1.4",
+                     "--push", "34:0.1:1.1"]) == 0
+        switched[name] = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
+    assert switched["mean"] is not None and switched["mean"] >= 1.13
+    assert switched["rise"] is not None and 1.1 < switched["rise"] <= 1.11 + 1e-9
+
+
+def test_mirror_by_load_gives_the_left_part_to_the_less_loaded_leg(tmp_path):
+    """`mirror_by_load`: a program is written with the left leg as the less loaded one;
+    if the right sole carries less at the switch, left and right trade places."""
+    old = 'LHipPitch = { pattern = "quiescent", direction = 1 }'
+    text = BASE.replace(PROGRAM_HEAD, PROGRAM_HEAD + "mirror_by_load = true\n").replace(
+        old, 'LHipPitch = { pattern = "quiescent", direction = 1, PF = { alpha_MLR = 6.0 } }')
+    seen = set()
+    for push in ("1.1", "1.3", "1.5"):
+        out = tmp_path / push
+        assert main(["walk", "--network", str(network(tmp_path, text, f"m{push}.toml")),
+                     "--out", str(out), "--duration", str(float(push) + 0.2),
+                     "--push", f"34:0.1:{push}"]) == 0
+        s = json.loads((out / "summary.json").read_text())
+        rec = load(out / "recording.npz")
+        names = list(rec["cpg_joint_names"])
+        t, a, fsr = rec["t"], rec["PF_alpha_MLR"], rec["fsr"]
+        k = int(np.argmin(np.abs(t - s["program_switched_at_s"])))
+        left_lighter = fsr[k, 0].sum() <= fsr[k, 1].sum()
+        assert s["program_mirrored"] is (not left_lighter)
+        light, heavy = ("L", "R") if left_lighter else ("R", "L")
+        assert a[-1, 2 * names.index(light + "HipPitch")] == pytest.approx(6.0)
+        assert a[-1, 2 * names.index(heavy + "HipPitch")] == pytest.approx(1.0)
+        seen.add(s["program_mirrored"])
+    assert seen == {True, False}, "pushes at three times met only one loaded side"
+
+
+@pytest.mark.parametrize("extra,key", [("rise = -1.0\n", "programs.recovery.rise"),
+                                       ('mirror_by_load = "yes"\n',
+                                        "programs.recovery.mirror_by_load")])
+def test_bad_trigger_keys_are_errors(tmp_path, capsys, extra, key):
+    text = BASE.replace(PROGRAM_HEAD, PROGRAM_HEAD + extra)
+    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out",
+               str(tmp_path / "run"), "--duration", "0.2"])
+    assert rc == 2
+    assert key in capsys.readouterr().err

@@ -162,6 +162,7 @@ def simulate(spec, config, out_dir=None, video=False, label="walk", record_name=
             "landings": landings(rec["t"], rec["contact"]),
             "phase_resets": list(loop.reset_times),
             "program_switched_at_s": loop.program_switched_at,
+            "program_mirrored": loop.program_mirrored,
             "total_mass_kg": loop.body.total_mass(),
             "sole_spin_m": loop.body.sole_spin,
             "standing_at_end": not loop.body.fell(),
@@ -208,6 +209,7 @@ def summary_of(sc, config, facts, seed, settings):
         out["failed_at_s"] = failure.time_s
     out["phase_resets"] = len(facts["phase_resets"])
     out["program_switched_at_s"] = facts["program_switched_at_s"]
+    out["program_mirrored"] = facts["program_mirrored"]
     out["walking_time_s"] = g["walking_time_s"]
     out["total_mass_kg"] = facts["total_mass_kg"]
     out["settings"] = {k: str(v) for k, v in settings.items()}
