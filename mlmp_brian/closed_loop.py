@@ -258,8 +258,11 @@ def read_program(spec, name):
                          "programs")
     raw = programs[name]
     where = f"programs.{name}"
-    _check_keys(raw, {"trigger", "threshold", "window", "rise", "mirror_by_load", "pulse",
-                      "pulse_duration", "patterns", "joints"}, where, src)
+    _check_keys(raw, {"enabled", "trigger", "threshold", "window", "rise", "mirror_by_load",
+                      "pulse", "pulse_duration", "patterns", "joints"}, where, src)
+    enabled = raw.get("enabled", True)
+    if not isinstance(enabled, bool):
+        raise InputError("expected true or false", src, f"{where}.enabled")
     mirror = raw.get("mirror_by_load", False)
     if not isinstance(mirror, bool):
         raise InputError("expected true or false", src, f"{where}.mirror_by_load")
@@ -295,7 +298,7 @@ def read_program(spec, name):
         rise = _number(raw, "rise", where, src)
         if not rise > 0:
             raise InputError(f"expected a rise > 0 m/s^2, got {rise}", src, f"{where}.rise")
-    return {"name": name, "trigger": trigger,
+    return {"name": name, "enabled": enabled, "trigger": trigger,
             "threshold": _number(raw, "threshold", where, src, 4.0),
             "rise": rise, "mirror_by_load": mirror,
             "window": _number(raw, "window", where, src, 0.1),
@@ -354,6 +357,8 @@ class ClosedLoop:
             self.startup = read_startup(spec)
             self.program = (read_program(spec, "recovery")
                             if "recovery" in spec.raw.get("programs", {}) else None)
+            if self.program is not None and not self.program["enabled"]:
+                self.program = None      # a file extending another one may turn it off
             self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
             self._prepare(recorder)
         except BaseException:

@@ -189,10 +189,21 @@ def test_mirror_by_load_gives_the_left_part_to_the_less_loaded_leg(tmp_path):
 
 @pytest.mark.parametrize("extra,key", [("rise = -1.0\n", "programs.recovery.rise"),
                                        ('mirror_by_load = "yes"\n',
-                                        "programs.recovery.mirror_by_load")])
+                                        "programs.recovery.mirror_by_load"),
+                                       ("enabled = 0\n", "programs.recovery.enabled")])
 def test_bad_trigger_keys_are_errors(tmp_path, capsys, extra, key):
     text = BASE.replace(PROGRAM_HEAD, PROGRAM_HEAD + extra)
     rc = main(["walk", "--network", str(network(tmp_path, text)), "--out",
                str(tmp_path / "run"), "--duration", "0.2"])
     assert rc == 2
     assert key in capsys.readouterr().err
+
+
+def test_a_disabled_program_never_switches(tmp_path):
+    """`enabled = false` (e.g. in a file that extends one with a program): the push
+    that switches the program above switches nothing."""
+    text = BASE.replace(PROGRAM_HEAD, PROGRAM_HEAD + "enabled = false\n")
+    out = tmp_path / "run"
+    assert main(["walk", "--network", str(network(tmp_path, text)), "--out", str(out),
+                 "--duration", "1.4", "--push", "34:0.1:1.1"]) == 0
+    assert json.loads((out / "summary.json").read_text())["program_switched_at_s"] is None
