@@ -117,6 +117,13 @@ def _number(table, key, where, src, default=None):
     return float(value)
 
 
+def _flag(table, key, where, src, default):
+    value = table.get(key, default)
+    if not isinstance(value, bool):
+        raise InputError(f"expected true or false, got {value!r}", src, f"{where}.{key}")
+    return value
+
+
 def read_reset(spec):
     """The ``[reset]`` table of a network file: pulse amplitude, duration, polarities."""
     raw = spec.raw.get("reset", {})
@@ -260,12 +267,8 @@ def read_program(spec, name):
     where = f"programs.{name}"
     _check_keys(raw, {"enabled", "trigger", "threshold", "window", "rise", "mirror_by_load",
                       "pulse", "pulse_duration", "patterns", "joints"}, where, src)
-    enabled = raw.get("enabled", True)
-    if not isinstance(enabled, bool):
-        raise InputError("expected true or false", src, f"{where}.enabled")
-    mirror = raw.get("mirror_by_load", False)
-    if not isinstance(mirror, bool):
-        raise InputError("expected true or false", src, f"{where}.mirror_by_load")
+    enabled = _flag(raw, "enabled", where, src, True)
+    mirror = _flag(raw, "mirror_by_load", where, src, False)
     trigger = raw.get("trigger", "accel_x")
     if trigger not in ("accel_x", "accel_y"):
         raise InputError("expected 'accel_x' or 'accel_y'", src, f"{where}.trigger")
@@ -298,9 +301,15 @@ def read_program(spec, name):
         rise = _number(raw, "rise", where, src)
         if not rise > 0:
             raise InputError(f"expected a rise > 0 m/s^2, got {rise}", src, f"{where}.rise")
+    mirrored = None
+    if mirror:      # each entry on the other side's joint (LHipPitch <-> RHipPitch)
+        swap = {"L": "R", "R": "L"}
+        other = {n: swap[n[0]] + n[1:] for n in spec.joint_names
+                 if n[:1] in swap and swap[n[0]] + n[1:] in spec.joint_names}
+        mirrored = {other.get(n, n): v for n, v in joints.items()}
     return {"name": name, "enabled": enabled, "trigger": trigger,
             "threshold": _number(raw, "threshold", where, src, 4.0),
-            "rise": rise, "mirror_by_load": mirror,
+            "rise": rise, "mirrored_joints": mirrored,
             "window": _number(raw, "window", where, src, 0.1),
             "pulse": _number(raw, "pulse", where, src, 2.0),
             "pulse_duration": _number(raw, "pulse_duration", where, src, 0.05),
@@ -535,15 +544,10 @@ class ClosedLoop:
         loaded one (the leg that can step); when the right sole carries less than
         the left (``sensors``, default the last tick's), left and right swap."""
         J = self.n_joints
-        joints = program["joints"]
-        self.program_mirrored = False
-        if program.get("mirror_by_load"):
-            s = self.last if sensors is None else sensors
-            if s.fsr[1].sum() < s.fsr[0].sum():
-                swap = {"L": "R", "R": "L"}
-                joints = {swap[n[0]] + n[1:] if n[0] in swap and swap[n[0]] + n[1:] in joints
-                          else n: v for n, v in joints.items()}
-                self.program_mirrored = True
+        s = self.last if sensors is None else sensors
+        self.program_mirrored = (program["mirrored_joints"] is not None
+                                 and s.fsr[1].sum() < s.fsr[0].sum())
+        joints = program["mirrored_joints" if self.program_mirrored else "joints"]
         sf = self.cpg.groups["RG"].variables["sigma_f"].get_value()
         ss = self.cpg.groups["RG"].variables["sigma_s"].get_value()
         pulse = np.zeros(2 * J)
