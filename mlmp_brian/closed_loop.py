@@ -33,6 +33,8 @@ BODY_SIGNALS = {
     "contact": "1 if the foot touches the ground",
     "torso_pitch": "rad, torso inclination in the sagittal plane (positive forward)",
     "torso_roll": "rad, torso inclination in the frontal plane (positive to the right)",
+    "torso_pitch_rate": "rad/s, the gyrometer's pitch rate (positive pitching forward)",
+    "torso_roll_rate": "rad/s, the gyrometer's roll rate (positive rolling to the right)",
     "accel_x": "m/s^2, forward specific force in the torso frame",
     "accel_y": "m/s^2, leftward specific force in the torso frame",
 }
@@ -585,6 +587,10 @@ class ClosedLoop:
                 phi[n] = s.torso_rpy[1]
             elif kind == "torso_roll":
                 phi[n] = s.torso_rpy[0]
+            elif kind == "torso_pitch_rate":
+                phi[n] = s.gyro[1]
+            elif kind == "torso_roll_rate":
+                phi[n] = s.gyro[0]
             elif kind == "accel_x":
                 phi[n] = s.accel[0]
             elif kind == "accel_y":
