@@ -328,6 +328,21 @@ def _point_in_polygon(pt, poly):
     return bool(np.all(cross >= -1e-9))
 
 
+def body_signal(spec, jj, s):
+    """(signal, foot index or None) that sensor ``s`` of joint ``jj`` reads from the body."""
+    base, _, arg = s.signal.partition(":")
+    key = f"joints.{spec.joints[jj].name}.sensors.{s.name}"
+    if base not in BODY_SIGNALS:
+        raise InputError(f"unknown body signal {base!r}; known: "
+                         f"{', '.join(BODY_SIGNALS)}", spec.path, key)
+    foot = None
+    if base.startswith("force") or base == "contact":
+        if arg not in ("left", "right"):
+            raise InputError(f"signal {base} needs ':left' or ':right'", spec.path, key)
+        foot = 0 if arg == "left" else 1
+    return (base, foot)
+
+
 class ClosedLoop:
     """A built closed loop: CPG, body, coupling operation and recorder.
 
@@ -370,6 +385,10 @@ class ClosedLoop:
                             if "recovery" in spec.raw.get("programs", {}) else None)
             if self.program is not None and not self.program["enabled"]:
                 self.program = None      # a file extending another one may turn it off
+            for k, j in enumerate(spec.joints):
+                for sensor in j.sensors.values():
+                    if not sensor.signal.startswith("angle"):
+                        body_signal(spec, k, sensor)
             self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
             self._prepare(recorder)
         except BaseException:
@@ -480,18 +499,7 @@ class ClosedLoop:
         if sig.startswith("angle"):
             name = sig.split(":")[1] if ":" in sig else self.spec.joints[jj].name
             return ("q", self.q_index[name])
-        base, _, arg = sig.partition(":")
-        if base not in BODY_SIGNALS:
-            raise InputError(f"unknown body signal {base!r}; known: "
-                             f"{', '.join(BODY_SIGNALS)}", self.spec.path,
-                             f"joints.{self.spec.joints[jj].name}.sensors.{s.name}")
-        foot = None
-        if base.startswith("force") or base == "contact":
-            if arg not in ("left", "right"):
-                raise InputError(f"signal {base} needs ':left' or ':right'", self.spec.path,
-                                 f"joints.{self.spec.joints[jj].name}.sensors.{s.name}")
-            foot = 0 if arg == "left" else 1
-        return (base, foot)
+        return body_signal(self.spec, jj, s)
 
     def _param_target(self, key):
         """(group variable array, indices) that a schedule key writes."""

@@ -46,7 +46,7 @@ class Scenario:
 
     name: str
     description: str
-    network: str = "nao_walking_quarter"
+    network: str = "nao_walking_long_steps"
     duration: float = 20.0
     slope_deg: float = 0.0
     pushes: list = field(default_factory=list)
@@ -83,7 +83,8 @@ SCENARIOS = {
                      duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking_uphill"),
     "phase-reset": Scenario("phase-reset", "Fig. 8: the same push held for a whole step, with "
                             "and without phase resetting (force scaled by mass from 10 N on "
-                            "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False),
+                            "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False,
+                            network="nao_walking_quarter"),
 }
 #: other names accepted for a scenario
 ALIASES = {"walk": "flat"}

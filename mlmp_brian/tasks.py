@@ -39,10 +39,11 @@ def _unknown(table, allowed, source, where):
 def _check_override(network, key, value, source):
     """``--set KEY=VALUE`` on ``network``; an error names the sweep file and ``vary.KEY``."""
     from mlmp_brian.network import load_network
+    spec = load_network(network)   # a problem of the network file itself names that file
     keys = [key]
     try:   # the walk's --set also takes keys that name several joints at once
         from mlmp_brian.closed_loop import expand_key
-        keys = expand_key(load_network(network), key)
+        keys = expand_key(spec, key)
     except ImportError:
         pass
     except InputError as exc:
@@ -50,8 +51,6 @@ def _check_override(network, key, value, source):
     try:
         load_network(network, overrides={k: value for k in keys})
     except InputError as exc:
-        if exc.source != "--set":   # a problem of the network file itself
-            raise
         raise InputError(exc.message, source, f"vary.{key}") from None
 
 
@@ -186,7 +185,8 @@ class NetworkTask:
 class WalkTask:
     """A closed-loop walk of NAO (``mlmp walk``), always in its own process.
 
-    Swept names are ``--set`` keys of the scenario's network, the walk options
+    Swept names are ``--set`` keys of the scenario's network (or of the base's
+    ``network``, a file or shipped name that replaces the scenario's), the walk options
     ``scenario`` and ``slope`` (degrees), and one push given as ``push.force``
     (N), ``push.duration`` (s), ``push.time`` (s) and ``push.direction`` (deg,
     0 from behind).  The walk runs through the ``mlmp walk`` command in a
@@ -194,8 +194,8 @@ class WalkTask:
     """
 
     name = "walk"
-    base_keys = {"scenario", "duration", "set", "push", "slope", "reflex", "phase_resetting",
-                 "slope_modulation"}
+    base_keys = {"scenario", "network", "duration", "set", "push", "slope", "reflex",
+                 "phase_resetting", "slope_modulation"}
     #: switches of the loop: name -> (flag when true, flag when false) of ``mlmp walk``
     switches = {"reflex": ("--reflex", "--no-reflex"),
                 "phase_resetting": ("--phase-resetting", "--no-phase-resetting"),
@@ -232,6 +232,8 @@ class WalkTask:
         if not isinstance(base.get("scenario"), str):
             raise InputError("a walk sweep names its scenario: scenario = 'NAME'", source,
                              "base.scenario")
+        if "network" in base and not isinstance(base["network"], str):
+            raise InputError("expected a network file or shipped name", source, "base.network")
         if "duration" in base:
             _number(base["duration"], source, "base.duration")
         _number(base.get("slope", 0.0), source, "base.slope", positive=False)
@@ -255,7 +257,15 @@ class WalkTask:
     def check_params(self, base, values, source):
         self.check_base(base, source)
         scenarios = [base["scenario"]] + [str(v) for v in values.get("scenario", [])]
-        networks = {self._network_for(s) for s in scenarios}
+        if "network" in base:
+            from mlmp_brian.resources import find_network
+            net = find_network(base["network"])
+            if not net.is_file():
+                raise InputError(f"no network file {base['network']!r} (expected a file or "
+                                 "the name of a shipped network)", source, "base.network")
+            networks = {str(net)}
+        else:
+            networks = {self._network_for(s) for s in scenarios}
         pushed = [k for k in values if k.startswith("push.")]
         for key, vals in values.items():
             if key in self.option_keys:
@@ -289,6 +299,8 @@ class WalkTask:
         cmd = [sys.executable, "-m", "mlmp_brian", "walk",
                "--scenario", str(params.get("scenario", base["scenario"])),
                "--seed", str(int(seed)), "--out", str(run_dir)]
+        if "network" in base:
+            cmd += ["--network", str(base["network"])]
         if "duration" in params or "duration" in base:
             cmd += ["--duration", str(params.get("duration", base.get("duration")))]
         slope = params.get("slope", base.get("slope"))

@@ -239,6 +239,12 @@ def test_interrupt_then_rerun_finishes_only_the_rest(tmp_path):
      "'RG.sigma_z' = [1]\n", "RG.sigma_z"),
     ("[sweep]\ntask = 'walk'\nmetrics = ['distance_m']\n[base]\nscenario = 'walk'\n"
      "[vary.grid]\nwobble = [1]\n", "wobble"),
+    ("[sweep]\ntask = 'walk'\nmetrics = ['distance_m']\n[base]\nscenario = 'walk'\n"
+     "network = 'no_such_circuit'\n", "base.network"),
+    # a --set key is checked against the base's network, not the scenario's
+    ("[sweep]\ntask = 'walk'\nmetrics = ['distance_m']\n[base]\nscenario = 'walk'\n"
+     "network = 'one_joint'\n[vary.grid]\n'LHipPitch.PF.alpha' = [0.02]\n",
+     "LHipPitch.PF.alpha"),
 ])
 def test_bad_sweep_files_exit_2(tmp_path, capsys, text, needle):
     p = _write(tmp_path, text)
@@ -263,6 +269,16 @@ def test_scheduler_that_does_not_answer_exits_2(tmp_path, capsys):
     assert status == 2
     assert "--scheduler" in err and f"127.0.0.1:{port}" in err
     assert time.time() - t0 < 30
+
+
+def test_walk_sweep_base_network_replaces_the_scenarios():
+    from mlmp_brian.tasks import WalkTask
+    task = WalkTask()
+    base = {"scenario": "flat", "network": "nao_walking_quarter"}
+    task.check_params(base, {"LHipPitch.PF.alpha": [0.02]}, "sweep.toml")
+    cmd = task.command(base, {"LHipPitch.PF.alpha": 0.02}, 3, "run")
+    assert cmd[cmd.index("--network") + 1] == "nao_walking_quarter"
+    assert "--network" not in task.command({"scenario": "flat"}, {}, 3, "run")
 
 
 def test_walk_sweep_runs_each_walk_once_and_records_a_bad_one(tmp_path):

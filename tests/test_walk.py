@@ -13,7 +13,9 @@ import pytest
 from mlmp_brian.analysis.gait import alternating_steps, gait_summary, landings
 from mlmp_brian.analysis.poincare import fixed_point, section_returns
 from mlmp_brian.cli import main
+from mlmp_brian.network import load_network
 from mlmp_brian.recording import load
+from mlmp_brian.scenarios import get_scenario
 
 SUMMARY_TYPES = {
     "scenario": str, "status": str, "simulated_s": float, "fell": bool,
@@ -92,8 +94,35 @@ def test_coupling_moves_raw_values_both_ways(short_walk):
     # the target sent at a tick is the I_mn read at that tick plus the posture
     i_mn = rec["JOINT_I_mn"][:, cpg.index("LHipPitch")]
     tgt = rec["target"][:, targets.index("LHipPitch")]
-    np.testing.assert_allclose(tgt, -0.4 + i_mn, atol=1e-5)
+    posture = load_network(get_scenario("flat").network).joint("LHipPitch").posture
+    np.testing.assert_allclose(tgt, posture + i_mn, atol=1e-5)
+    # the ankle's VF/VB read the gyrometer's pitch rate
+    for role in ("VF", "VB"):
+        np.testing.assert_allclose(rec["SN_phi"][:, sensors.index(f"LAnklePitch:{role}")],
+                                   rec["gyro"][:, 1], atol=1e-5)
     assert "LHipYawPitch" not in targets and "RHipYawPitch" not in targets
+
+
+def test_gyrometer_signals_feed_sensory_neurons(tmp_path, capsys):
+    """A sensory neuron may read the torso's roll rate; an unknown signal exits 2."""
+    net = tmp_path / "roll_rate.toml"
+    net.write_text('[network]\nname = "roll_rate"\nextends = "nao_walking_long_steps"\n'
+                   '[joints.RAnklePitch.sensors]\n'
+                   'VF = { signal = "torso_roll_rate", alpha = 1.0, theta = 0.0 }\n')
+    rc, out, s = _walk(tmp_path, "--network", str(net), "--duration", "1")
+    assert rc == 0
+    rec = load(out / "recording.npz")
+    sensors = list(rec["sensor_names"])
+    np.testing.assert_allclose(rec["SN_phi"][:, sensors.index("RAnklePitch:VF")],
+                               rec["gyro"][:, 0], atol=1e-5)
+    np.testing.assert_allclose(rec["SN_phi"][:, sensors.index("LAnklePitch:VF")],
+                               rec["gyro"][:, 1], atol=1e-5)
+    assert np.abs(rec["gyro"][:, 0]).max() > 0.01          # the torso does roll
+    net.write_text(net.read_text().replace("torso_roll_rate", "torso_yaw_rate"))
+    rc, _, _ = _walk(tmp_path, "--network", str(net), "--duration", "1", name="bad")
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert "torso_yaw_rate" in err and "joints.RAnklePitch.sensors.VF" in err
 
 
 def test_nan_in_network_fails_and_keeps_recording(tmp_path):
@@ -223,14 +252,12 @@ def test_flat_60s_steps_without_falling(flat60):
 @pytest.mark.slow
 def test_flat_60s_walks_forward_and_straight(flat60):
     rc, out, s = flat60
-    assert s["distance_m"] > 2.0                  # about 0.05 m/s (nao_walking: 0.4 m)
+    assert s["distance_m"] > 2.0                  # about 0.09 m/s (nao_walking: 0.4 m)
     assert s["lateral_drift_m"] < 0.15 * s["distance_m"]
     assert abs(s["heading_change_deg"]) < 45
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: 0.050 m/s and 1.4 cm steps at 3.48 steps/s were "
-                          "measured (seed 0, 60 s): short fast steps", strict=False)
 def test_flat_60s_speed_and_step_length(flat60):
     rc, out, s = flat60
     assert 0.07 <= s["mean_speed_mps"] <= 0.13
