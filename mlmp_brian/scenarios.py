@@ -64,11 +64,13 @@ def phase_reset_force(mass_kg):
 
 
 # Each scenario runs the circuit that does it best today (measured in the README,
-# "Walking"): nao_walking_quarter walks fastest on flat ground but falls backwards
-# within a second on the 11 deg slope and at 151 s of the long run;
-# nao_walking_uphill climbs the slope with the paper's ankle modulation, stays up the
-# 250 s and stays up longest after the push (it still falls); --network chooses any
-# circuit for any scenario.
+# "Walking"): nao_walking_long_steps walks flat ground at 0.09 m/s in 5.8 cm steps
+# (no fall on 20 seeds) but falls backwards within a second on the 11 deg slope and
+# has no recovery program; nao_walking_uphill climbs the slope with the paper's ankle
+# modulation, stays up the 250 s (its Poincare fixed point is the paper's) and stays
+# up longest after the push (it still falls); nao_walking_quarter, which has a
+# recovery program, runs Fig. 8's comparison; --network chooses any circuit for any
+# scenario.
 SCENARIOS = {
     "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
     "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "

@@ -53,9 +53,8 @@ def register(subparsers):
     parser.add_argument("--video", action="store_true", help="also write an MP4 video")
     parser.add_argument("--network", default=None, metavar="FILE",
                         help="network file or shipped name (default the scenario's: "
-                             "nao_walking_long_steps for flat, nao_walking_quarter for phase-reset, "
-                             "nao_walking_uphill for "
-                             "uphill, long and push)")
+                             "nao_walking_long_steps for flat, nao_walking_quarter for "
+                             "phase-reset, nao_walking_uphill for uphill, long and push)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a network value: POP.param, JOINT.POP.param, JOINT.M, "
                              "JOINT.posture (JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
