@@ -385,10 +385,10 @@ class ClosedLoop:
                             if "recovery" in spec.raw.get("programs", {}) else None)
             if self.program is not None and not self.program["enabled"]:
                 self.program = None      # a file extending another one may turn it off
-            for k, j in enumerate(spec.joints):
-                for sensor in j.sensors.values():
-                    if not sensor.signal.startswith("angle"):
-                        body_signal(spec, k, sensor)
+            self._body_signals = {(k, sensor.name): body_signal(spec, k, sensor)
+                                  for k, j in enumerate(spec.joints)
+                                  for sensor in j.sensors.values()
+                                  if not sensor.signal.startswith("angle")}
             self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
             self._prepare(recorder)
         except BaseException:
@@ -499,7 +499,7 @@ class ClosedLoop:
         if sig.startswith("angle"):
             name = sig.split(":")[1] if ":" in sig else self.spec.joints[jj].name
             return ("q", self.q_index[name])
-        return body_signal(self.spec, jj, s)
+        return self._body_signals[(jj % self.n_joints, s.name)]
 
     def _param_target(self, key):
         """(group variable array, indices) that a schedule key writes."""
