@@ -264,6 +264,25 @@ def test_flat_60s_speed_and_step_length(flat60):
     assert 0.05 <= s["step_length_m"] <= 0.09
 
 
+@pytest.mark.slow
+def test_flat_circuit_falls_without_its_pitch_rate_damping(tmp_path):
+    """The same circuit with the VF/VB weights at 0 (seed 0 fell at 9.2 s; seeds 0-9
+    all fell within 26 s), where the shipped one walks the minute."""
+    from mlmp_brian.resources import networks_dir
+    table = (networks_dir() / "tables" / "ankle_pitch_damped.toml").read_text()
+    undamped = table.replace("VF = { MN-E = 0.1 }", "VF = { MN-E = 0.0 }") \
+                    .replace("VB = { MN-F = 0.1 }", "VB = { MN-F = 0.0 }")
+    assert undamped != table
+    (tmp_path / "tables").mkdir()
+    (tmp_path / "tables" / "undamped.toml").write_text(undamped)
+    net = tmp_path / "undamped.toml"
+    net.write_text('[network]\nname = "undamped"\nextends = "nao_walking_long_steps"\n'
+                   '[joints.LAnklePitch]\ntable = "undamped"\n'
+                   '[joints.RAnklePitch]\ntable = "undamped"\n')
+    rc, _, s = _walk(tmp_path, "--network", str(net), "--duration", "30")
+    assert rc == 0 and s["fell"]
+
+
 @pytest.fixture(scope="module")
 def uphill_pair(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("uphill")
