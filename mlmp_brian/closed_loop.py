@@ -499,7 +499,7 @@ class ClosedLoop:
         if sig.startswith("angle"):
             name = sig.split(":")[1] if ":" in sig else self.spec.joints[jj].name
             return ("q", self.q_index[name])
-        return self._body_signals[(jj % self.n_joints, s.name)]
+        return self._body_signals[(jj, s.name)]      # one replica: jj is the joint
 
     def _param_target(self, key):
         """(group variable array, indices) that a schedule key writes."""

@@ -96,10 +96,10 @@ def test_stride_network_takes_longer_steps_than_the_quarter(tmp_path):
 
 @pytest.mark.slow
 def test_long_steps_network_takes_longer_steps_faster_than_the_quarter(tmp_path):
-    """nao_walking_long_steps (experimental, the quarter circuit at the open-loop
-    `paper` gait's cycle): over 30 s (seed 1, one of the four of ten that stay up a
-    minute) it stays up, its steps are more than twice as long as nao_walking_quarter's
-    and it is faster."""
+    """nao_walking_long_steps (the flat circuit: the quarter circuit at the open-loop
+    `paper` gait's cycle, ankles damped by the pitch rate): over 30 s (seed 1) it stays
+    up, its steps are more than twice as long as nao_walking_quarter's and it is
+    faster."""
     q, w = _walks_without_falling(tmp_path, ("nao_walking_quarter", "nao_walking_long_steps"),
                                   30, seed=1)
     assert w["step_length_m"] > 2 * q["step_length_m"]
