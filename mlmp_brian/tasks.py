@@ -263,6 +263,8 @@ class WalkTask:
             if not net.is_file():
                 raise InputError(f"no network file {base['network']!r} (expected a file or "
                                  "the name of a shipped network)", source, "base.network")
+            from mlmp_brian.network import load_network
+            load_network(net)       # a malformed file fails here, naming that file
             networks = {str(net)}
         else:
             networks = {self._network_for(s) for s in scenarios}

@@ -281,6 +281,18 @@ def test_walk_sweep_base_network_replaces_the_scenarios():
     assert "--network" not in task.command({"scenario": "flat"}, {}, 3, "run")
 
 
+def test_walk_sweep_with_a_malformed_base_network_exits_2_before_running(tmp_path, capsys):
+    bad = tmp_path / "bad_net.toml"
+    bad.write_text('[network]\nname = "bad"\nextends = "nao_walking_quarter"\nwobble = 1\n')
+    p = _write(tmp_path, "[sweep]\ntask = 'walk'\nmetrics = ['distance_m']\n[base]\n"
+                         f"scenario = 'flat'\nnetwork = '{bad}'\n")
+    status = cli.main(["sweep", str(p), "--out", str(tmp_path / "o")])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert str(bad) in err and "wobble" in err
+    assert not (tmp_path / "o").exists()        # nothing ran
+
+
 def test_walk_sweep_runs_each_walk_once_and_records_a_bad_one(tmp_path):
     """The walk task: each run is one ``mlmp walk`` child of the worker; a walk that
     fails (here, a ground slope the body refuses) is a failed row with its reason."""
