@@ -139,7 +139,6 @@ class NetworkTask:
         return load_network(base.get("network", "one_joint"), overrides=fixed or None)
 
     def check_params(self, base, values, source):
-        from mlmp_brian.network import load_network
         self.check_base(base, source)
         name = base.get("network", "one_joint")
         for key, vals in values.items():
