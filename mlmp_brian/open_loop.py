@@ -49,6 +49,7 @@ Step keys (left leg forward; ``mirror`` steps with the right leg)
 """
 import json
 import math
+import os
 
 import numpy as np
 
@@ -146,7 +147,7 @@ def step_targets(s, since_push, mirror=False):
 
 
 def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
-        slope_deg=0.0, progress=None):
+        slope_deg=0.0, progress=None, walk=None, seed=0, by_load=False):
     """Drive the body open loop; return the gait summary and a time series.
 
     Parameters
@@ -159,11 +160,21 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
     pushes : sequence of (force N, duration s, start s, direction deg)
     mirror : bool
         The step is taken with the right leg.
+    walk : str, path or NetworkSpec, optional
+        A network (name, file or loaded spec): the CPG walks the body (closed loop, no reflex, its own
+        sole friction; ``seed``) until the step starts, and the step takes over
+        from the state the circuit left.  Joints the step does not drive keep the
+        circuit's last targets.  Needs ``step`` and no ``gait``.
+    by_load : bool
+        The leg whose sole carries less load when the step starts takes the step
+        (``mirror`` is ignored).
 
     Returns
     -------
     summary : dict
-        :func:`analysis.gait.gait_summary` measures plus ``fell``, ``fall_time_s``.
+        :func:`analysis.gait.gait_summary` measures plus ``fell``, ``fall_time_s``
+        (and with ``by_load``, ``step_leg``; with ``walk``, ``handover_s``).
+        With ``walk`` the measures cover the time from the handover.
     series : dict of ndarray
         ``t``, ``com`` (n, 3), ``torso_rpy`` (n, 3), ``contact`` (n, 2), ``target`` (n, 10).
     """
@@ -174,17 +185,39 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
         raise InputError(f"duration must be > 0 s, got {duration}", key="--duration")
     if step is not None and not pushes:
         raise InputError("a step reacts to a push: give --push", key="--step")
+    if walk is not None and (step is None or gait is not None):
+        raise InputError("a walk by the CPG hands over to a step: give --step and no --gait",
+                         key="--from-walk")
     t_push = min(p[2] for p in pushes) if pushes else None
+    if walk is not None and t_push + step["delay_s"] >= duration:
+        raise InputError(f"the step starts at {t_push + step['delay_s']:.3f} s, after the "
+                         f"run's {duration} s", key="--duration")
     rows = {"t": [], "com": [], "torso_rpy": [], "contact": [], "target": []}
     fell = None
-    with NaoBody(slope_deg=slope_deg, sole_spin=sole_spin) as body:
+    extra = {}
+    if walk is None:
+        body = NaoBody(slope_deg=slope_deg, sole_spin=sole_spin)
         for push in pushes:
             body.add_push(*push)
-        n = int(round(duration / body.control_dt))
-        for _ in range(n):
+        owner = body
+    else:
+        # the circuit's last tick is the one before the step's first
+        until = math.ceil((t_push + step["delay_s"]) / 0.01 - 1e-6) * 0.01
+        owner, body = _walk_until(walk, until, pushes, seed, slope_deg, progress)
+        extra["handover_s"] = body.time
+        if owner.fell_at is not None:
+            fell = owner.fell_at
+    leg_right = mirror
+    try:
+        n = int(round((duration - body.time) / body.control_dt))
+        for _ in range(n if fell is None else 0):
             t = body.time
-            if step is not None and t >= t_push + step["delay_s"]:
-                q = step_targets(step, t - t_push, mirror)
+            if step is not None and t >= t_push + step["delay_s"] - 1e-9:
+                if by_load and "step_leg" not in extra:
+                    fsr = body.sensors().fsr
+                    leg_right = bool(fsr[1].sum() < fsr[0].sum())
+                    extra["step_leg"] = "right" if leg_right else "left"
+                q = step_targets(step, t - t_push, leg_right)
             elif gait is not None:
                 q = gait_targets(gait, t)
             else:
@@ -200,9 +233,43 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
             if body.fell():
                 fell = s.time
                 break
+    finally:
+        owner.close()
     series = {k: np.asarray(v) for k, v in rows.items()}
+    if not len(series["t"]):
+        series = {k: np.zeros((0,) + ((3,) if k in ("com", "torso_rpy") else (2,) if k ==
+                              "contact" else (len(JOINTS),) if k == "target" else ()))
+                  for k in rows}
     summary = gait_summary(series["t"], series["com"], series["torso_rpy"], series["contact"],
                            slope_deg, fell)
     summary.update({"fell": fell is not None, "fall_time_s": fell,
-                    "simulated_s": float(series["t"][-1]) if len(series["t"]) else 0.0})
+                    "simulated_s": float(series["t"][-1]) if len(series["t"]) else
+                    extra.get("handover_s", 0.0)}, **extra)
     return summary, series
+
+
+class _Ticks:
+    """What :meth:`ClosedLoop.run` calls for progress (``update(n)``), on a callable."""
+
+    def __init__(self, callback):
+        self.update = callback
+
+
+def _walk_until(network, until, pushes, seed, slope_deg, progress=None):
+    """The CPG circuit ``network`` walking the body, reflex off, up to ``until`` s."""
+    from mlmp_brian.closed_loop import ClosedLoop, LoopConfig
+    from mlmp_brian.network import load_network
+
+    spec = load_network(network) if isinstance(network, (str, os.PathLike)) else network
+    loop = ClosedLoop(spec, LoopConfig(
+        duration=until, seed=seed, pushes=list(pushes), reflex=False, slope_deg=slope_deg,
+        stop_after_fall=0.0))
+    try:
+        failure = loop.run(None if progress is None else _Ticks(progress))
+    except BaseException:
+        loop.close()
+        raise
+    if failure is not None:
+        loop.close()
+        raise failure
+    return loop, loop.body

@@ -62,7 +62,40 @@ def test_mirrored_step_swaps_the_legs():
     assert not np.allclose(q[0], q[1])
 
 
+def test_a_step_from_the_walk_takes_over_from_the_circuits_state(tmp_path):
+    """--from-walk: the CPG walks the body until the step starts, then the step drives
+    it from there, with the less loaded leg (--by-load); the run keeps its seed."""
+    out = tmp_path / "w"
+    assert main(["open-loop", "--step", "push_34N", "--from-walk", "nao_walking_long_steps",
+                 "--by-load", "--push", "34:0.1:3", "--duration", "3.5", "--out", str(out)]) == 0
+    s = _summary(out)
+    step = s["parameters"]["step_values"]
+    start = 3.0 + step["delay_s"]
+    assert start <= s["handover_s"] < start + 0.01 + 1e-9   # the first tick of the step
+    assert s["step_leg"] in ("left", "right")
+    assert s["seed"] == 0 and s["parameters"]["from_walk"] == "nao_walking_long_steps"
+    series = np.load(out / "series.npz")
+    assert series["t"][0] == pytest.approx(s["handover_s"] + 0.01)
+    expected = open_loop.step_targets(step, s["handover_s"] - 3.0, s["step_leg"] == "right")
+    assert np.allclose(series["target"][0], expected)
+    # the body is where the circuit left it: three seconds of walking, not the start
+    standing = tmp_path / "s"
+    assert main(["open-loop", "--step", "push_34N", "--push", "34:0.1:3", "--duration", "3.5",
+                 "--out", str(standing)]) == 0
+    k = np.searchsorted(np.load(standing / "series.npz")["t"], series["t"][0] - 1e-9)
+    assert np.linalg.norm(series["com"][0, :2] - np.load(standing / "series.npz")["com"][k, :2]) \
+        > 0.02
+
+
 @pytest.mark.parametrize("args, needle", [
+    (["--step", "push_34N", "--from-walk", "nao_walking", "--push", "34:0.1:0.05",
+      "--sole-spin", "0.03"], "--sole-spin"),
+    (["--from-walk", "nao_walking", "--push", "34:0.1:0.05"], "--from-walk"),
+    (["--gait", "fast", "--step", "push_34N", "--from-walk", "nao_walking", "--push",
+      "34:0.1:0.05"], "--from-walk"),
+    (["--step", "push_34N", "--from-walk", "no_such_network", "--push", "34:0.1:0.05"],
+     "no_such_network"),
+    (["--step", "push_34N", "--from-walk", "nao_walking", "--push", "34:0.1:1"], "--duration"),
     (["--gait", "moonwalk"], "unknown gait 'moonwalk'"),
     (["--gait", "fast", "--set", "speed=1"], "unknown key 'speed'"),
     (["--gait", "fast", "--set", "period_s=abc"], "--set"),
@@ -75,6 +108,13 @@ def test_bad_open_loop_input_exit_2(tmp_path, capsys, args, needle):
     rc = main(["open-loop", *args, "--duration", "0.1", "--out", str(tmp_path / "r")])
     assert rc == 2
     assert needle in capsys.readouterr().err
+
+
+def test_mirror_and_by_load_exclude_each_other(tmp_path):
+    with pytest.raises(SystemExit) as exc:
+        main(["open-loop", "--step", "push_34N", "--mirror", "--by-load", "--push", "34:0.1:1",
+              "--out", str(tmp_path / "r")])
+    assert exc.value.code == 2
 
 
 @pytest.mark.parametrize("content, needle", [

@@ -9,7 +9,7 @@ import math
 import os
 import sys
 
-from mlmp_brian.errors import InputError
+from mlmp_brian.errors import InputError, SimulationFailed
 
 
 def register(subparsers):
@@ -24,7 +24,17 @@ def register(subparsers):
                         help="a gait of the programs file (shipped: paper, fast)")
     parser.add_argument("--step", default=None, metavar="NAME",
                         help="a reactive step taken after the first push (shipped: push_34N)")
-    parser.add_argument("--mirror", action="store_true", help="step with the right leg")
+    legs = parser.add_mutually_exclusive_group()
+    legs.add_argument("--mirror", action="store_true", help="step with the right leg")
+    legs.add_argument("--by-load", dest="by_load", action="store_true",
+                      help="step with the leg whose sole carries less load when the step "
+                           "starts (summary.json: step_leg)")
+    parser.add_argument("--from-walk", dest="from_walk", default=None, metavar="NETWORK",
+                        help="let this CPG network (name or file) walk the body, reflex off, "
+                             "until the step starts; the step then takes over from the "
+                             "circuit's state (needs --step, no --gait)")
+    parser.add_argument("--seed", type=int, default=0,
+                        help="seed of the --from-walk circuit (default 0)")
     parser.add_argument("--push", action="append", default=[], metavar="N:DURATION:TIME[:DIR]",
                         help="a push of N newtons for DURATION s at TIME s, DIR deg of the "
                              "heading (0 from behind); repeatable")
@@ -34,9 +44,9 @@ def register(subparsers):
     parser.add_argument("--programs", default=None, metavar="FILE",
                         help="a JSON file of programs (default the shipped robot/open_loop.json)")
     parser.add_argument("--duration", type=float, default=20.0, help="simulated time (s)")
-    parser.add_argument("--sole-spin", dest="sole_spin", type=float, default=0.02, metavar="M",
+    parser.add_argument("--sole-spin", dest="sole_spin", type=float, default=None, metavar="M",
                         help="torsional friction of the sole contacts (m, default 0.02 as the "
-                             "walking networks)")
+                             "walking networks; with --from-walk the network's own)")
     parser.add_argument("--out", required=True, help="output folder")
     parser.set_defaults(func=run)
 
@@ -96,8 +106,12 @@ def run(args):
         write_json
 
     pushes = [parse_push(x) for x in args.push]
-    if not (math.isfinite(args.sole_spin) and args.sole_spin >= 0):
-        raise InputError(f"expected a torsional friction >= 0 m, got {args.sole_spin}",
+    if args.from_walk is not None and args.sole_spin is not None:
+        raise InputError("the walking network sets the sole friction ([body] sole_spin); "
+                         "--sole-spin is for programs from standing", key="--sole-spin")
+    sole_spin = 0.02 if args.sole_spin is None else args.sole_spin
+    if not (math.isfinite(sole_spin) and sole_spin >= 0):
+        raise InputError(f"expected a torsional friction >= 0 m, got {sole_spin}",
                          key="--sole-spin")
     over = _overrides(args.set)
     if over and args.gait is None and args.step is None:
@@ -108,24 +122,41 @@ def run(args):
         gait = open_loop.load_program("gaits", args.gait, path, over)
     if args.step is not None:
         step = open_loop.load_program("steps", args.step, path, over if gait is None else None)
+    walk = None
+    if args.from_walk is not None:      # read (and checked) before anything runs
+        from mlmp_brian.network import load_network
+        walk = load_network(args.from_walk)
     out = output_folder(args.out)
     quiet = (not sys.stderr.isatty()) or os.environ.get("CI", "").lower() in ("1", "true")
     with tqdm(total=int(round(args.duration / 0.01)), unit="tick", disable=quiet,
               leave=False) as bar:
-        summary, series = open_loop.run(args.duration, gait, step, pushes, args.mirror,
-                                        args.sole_spin, progress=bar.update)
+        try:
+            summary, series = open_loop.run(args.duration, gait, step, pushes, args.mirror,
+                                            sole_spin, progress=bar.update,
+                                            walk=walk, seed=args.seed,
+                                            by_load=args.by_load)
+        except SimulationFailed as exc:
+            print(f"error: the walk of {args.from_walk} before the step failed: {exc}",
+                  file=sys.stderr)
+            return 1
     with atomic_path(out / "series.npz") as tmp:
         with open(tmp, "wb") as fh:
             np.savez_compressed(fh, joint_names=np.array(open_loop.JOINTS), **series)
-    plot(series, out / "open_loop.png",
-         f"open loop: gait {args.gait or '-'}, step {args.step or '-'}"
-         + (f", push {pushes[0][0]:g} N" if pushes else ""))
+    if len(series["t"]):        # empty when the walk fell before the step
+        plot(series, out / "open_loop.png",
+             f"open loop: gait {args.gait or '-'}, step {args.step or '-'}"
+             + (f", push {pushes[0][0]:g} N" if pushes else "")
+             + (f", from the walk of {args.from_walk}" if args.from_walk else ""))
     parameters = {"gait": args.gait, "gait_values": gait, "step": args.step,
-                  "step_values": step, "mirror": bool(args.mirror), "pushes": pushes,
-                  "duration_s": args.duration, "sole_spin_m": args.sole_spin,
+                  "step_values": step, "mirror": bool(args.mirror),
+                  "by_load": bool(args.by_load), "from_walk": args.from_walk, "pushes": pushes,
+                  "duration_s": args.duration,
+                  "sole_spin_m": None if args.from_walk else sole_spin,
                   "programs": str(path or open_loop.programs_path())}
-    summary.update(provenance(seed=None, parameters=parameters))
+    summary.update(provenance(seed=args.seed if args.from_walk else None,
+                              parameters=parameters))
     write_json(out / "summary.json", summary)
-    print(dumps_line({k: summary[k] for k in ("fell", "fall_time_s", "distance_m",
-                                              "mean_speed_mps", "steps", "step_length_m")}))
+    keys = ("fell", "fall_time_s", "distance_m", "mean_speed_mps", "steps", "step_length_m",
+            "step_leg", "handover_s")
+    print(dumps_line({k: summary[k] for k in keys if k in summary}))
     return 0
