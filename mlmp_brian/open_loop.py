@@ -6,7 +6,9 @@ sole near the ground's angle.  A *step* is a reactive stepping motion, held
 from ``delay_s`` after a push starts.  Both are plain functions of time
 sending position targets to :class:`~mlmp_brian.body.NaoBody`: no neurons and
 no feedback.  They answer "is this body able to walk at 0.1 m/s, or to catch
-a 34 N push, at all?" apart from what a CPG makes of it.
+a 34 N push, at all?" apart from what a CPG makes of it.  A step may also take
+over from a CPG walk (``walk``: the network drives the body up to the step), so
+that "can any fixed step catch this push from this gait?" has an answer too.
 
 The shipped programs (``robot/open_loop.json``) were found by CMA-ES in this
 simulator; ``mlmp open-loop --help`` runs them.

@@ -136,3 +136,19 @@ def test_bad_programs_file_names_the_file_and_key(tmp_path, capsys, content, nee
     err = capsys.readouterr().err
     assert needle in err and "programs.json" in err
     assert not (tmp_path / "r" / "summary.json").exists()
+
+
+@pytest.mark.slow
+def test_a_step_from_the_walk_can_catch_the_push_the_circuit_alone_falls_from(tmp_path):
+    """The shipped walk_34N step, 20 ms after a 34 N push at 9.2 s into the flat
+    circuit's walk (seed 0), keeps the body up for 5.5 s; the circuit left walking
+    (its file has no recovery program) falls within a second of the same push."""
+    out, walk = tmp_path / "step", tmp_path / "walk"
+    assert main(["open-loop", "--step", "walk_34N", "--from-walk", "nao_walking_long_steps",
+                 "--by-load", "--push", "34:0.1:9.2", "--duration", "14.8",
+                 "--out", str(out)]) == 0
+    s = _summary(out)
+    assert not s["fell"] and s["simulated_s"] >= 14.79
+    assert main(["walk", "--push", "34:0.1:9.2", "--duration", "12", "--out", str(walk)]) == 0
+    w = json.loads((walk / "summary.json").read_text())
+    assert w["fell"] and w["fall_time_s"] < 10.2
