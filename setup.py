@@ -41,6 +41,7 @@ setup(
     },
     install_requires=[
         "brian2>=2.9,<2.10",
+        "pyparsing>=3.0,<4",        # brian2 2.9 parses with names pyparsing 3.3 deprecates
         "numpy>=1.26,<2.4",
         "scipy>=1.11,<2",
         "matplotlib>=3.8,<4",
@@ -49,7 +50,7 @@ setup(
         "tqdm>=4.66,<5",
         "pandas>=2.1,<4",
         "pyarrow>=15,<30",
-        "dask[distributed]>=2024.1",
+        "dask[distributed]>=2024.1,<2028",
         "bokeh>=3.1,<4",            # the Dask dashboard
         "imageio>=2.34,<3",
         "imageio-ffmpeg>=0.5,<1",
