@@ -163,9 +163,9 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
     mirror : bool
         The step is taken with the right leg.
     walk : str, path or NetworkSpec, optional
-        A network (name, file or loaded spec): the CPG walks the body (closed loop, no reflex, its own
-        sole friction; ``seed``) until the step starts, and the step takes over
-        from the state the circuit left.  Joints the step does not drive keep the
+        A network (name, file or loaded spec): the CPG walks the body (closed
+        loop, no reflex, the network's sole friction; ``seed``) until the step
+        starts, and the step takes over from the state the circuit left.  Joints the step does not drive keep the
         circuit's last targets.  Needs ``step`` and no ``gait``.
     by_load : bool
         The leg whose sole carries less load when the step starts takes the step
@@ -204,11 +204,12 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
         owner = body
     else:
         # the circuit's last tick is the one before the step's first
-        until = math.ceil((t_push + step["delay_s"]) / 0.01 - 1e-6) * 0.01
+        from mlmp_brian.closed_loop import LoopConfig
+        dt = LoopConfig().control_dt
+        until = math.ceil((t_push + step["delay_s"]) / dt - 1e-6) * dt
         owner, body = _walk_until(walk, until, pushes, seed, slope_deg, progress)
-        extra["handover_s"] = body.time
-        if owner.fell_at is not None:
-            fell = owner.fell_at
+        fell = owner.fell_at          # the walk fell before the step: no handover
+        extra["handover_s"] = body.time if fell is None else None
     leg_right = mirror
     try:
         n = int(round((duration - body.time) / body.control_dt))
@@ -237,16 +238,15 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
                 break
     finally:
         owner.close()
-    series = {k: np.asarray(v) for k, v in rows.items()}
-    if not len(series["t"]):
-        series = {k: np.zeros((0,) + ((3,) if k in ("com", "torso_rpy") else (2,) if k ==
-                              "contact" else (len(JOINTS),) if k == "target" else ()))
-                  for k in rows}
+    end = body.time
+    shapes = {"t": (), "com": (3,), "torso_rpy": (3,), "contact": (2,),
+              "target": (len(JOINTS),)}
+    series = {k: np.asarray(v).reshape((-1,) + shapes[k]) for k, v in rows.items()}
     summary = gait_summary(series["t"], series["com"], series["torso_rpy"], series["contact"],
                            slope_deg, fell)
     summary.update({"fell": fell is not None, "fall_time_s": fell,
-                    "simulated_s": float(series["t"][-1]) if len(series["t"]) else
-                    extra.get("handover_s", 0.0)}, **extra)
+                    "simulated_s": float(series["t"][-1]) if len(series["t"]) else end},
+                   **extra)
     return summary, series
 
 

@@ -87,6 +87,19 @@ def test_a_step_from_the_walk_takes_over_from_the_circuits_state(tmp_path):
         > 0.02
 
 
+def test_a_walk_that_falls_before_the_step_hands_nothing_over(tmp_path):
+    """200 N for 1.5 s topples the walking robot before a step 1.4 s after the push
+    would start: the summary says it fell, with no handover and an empty series."""
+    out = tmp_path / "f"
+    assert main(["open-loop", "--step", "push_34N", "--set", "delay_s=1.4", "--from-walk",
+                 "nao_walking_long_steps", "--push", "200:1.5:1", "--duration", "3",
+                 "--out", str(out)]) == 0
+    s = _summary(out)
+    assert s["fell"] and s["fall_time_s"] < 2.4 and s["handover_s"] is None
+    assert s["simulated_s"] == pytest.approx(s["fall_time_s"])
+    assert len(np.load(out / "series.npz")["t"]) == 0
+
+
 @pytest.mark.parametrize("args, needle", [
     (["--step", "push_34N", "--from-walk", "nao_walking", "--push", "34:0.1:0.05",
       "--sole-spin", "0.03"], "--sole-spin"),
