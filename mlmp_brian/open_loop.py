@@ -48,6 +48,11 @@ Step keys (left leg forward; ``mirror`` steps with the right leg)
     Ankle pitch added on the stepping and the other leg.
 ``roll``
     Both hip rolls (ankle rolls the opposite).
+``rate_hip_fwd``, ``rate_hip_back``, ``rate_knee``, ``rate_ankle`` (optional, default 0)
+    Feedback from the torso's pitch rate ``w`` (the gyrometer, rad/s), read every
+    tick: ``hip_fwd``, ``hip_back``, the stepping knee's flexion and both ankle
+    pitches each gain ``rate_* * w`` (rad per rad/s).  With them a step is shaped by
+    the state the push left, not only by time.
 """
 import json
 import math
@@ -64,6 +69,8 @@ GAIT_KEYS = ("period_s", "hip_amp", "knee_amp", "knee_phase", "roll_amp", "roll_
              "ankle_comp", "knee_bend")
 STEP_KEYS = ("delay_s", "hip_fwd", "hip_back", "knee_lift", "lift_s", "knee_land", "ankle_fwd",
              "ankle_back", "roll", "knee_back")
+#: optional step keys: gains on the torso pitch rate
+RATE_KEYS = ("rate_hip_fwd", "rate_hip_back", "rate_knee", "rate_ankle")
 #: the posture the programs move around: the body's walking posture (hip, knee, ankle pitch)
 HIP, KNEE, ANKLE = -0.4, 0.7, -0.35
 POSTURE = (HIP, HIP, KNEE, KNEE, ANKLE, ANKLE, 0.0, 0.0, 0.0, 0.0)
@@ -94,7 +101,7 @@ def load_program(kind, name, path=None, overrides=None):
         raise InputError(f"unknown {kind[:-1]} {name!r}; the file has: "
                          f"{', '.join(sorted(table)) or 'none'}", source=path, key=kind)
     keys = GAIT_KEYS if kind == "gaits" else STEP_KEYS
-    optional = ("ramp_s",) if kind == "gaits" else ()
+    optional = ("ramp_s",) if kind == "gaits" else RATE_KEYS
     values = dict(table[name])
     for key, value in (overrides or {}).items():
         if key not in keys + optional:
@@ -133,16 +140,20 @@ def gait_targets(g, t):
     return hip + knee + ankle + [sway, sway, -sway, -sway]
 
 
-def step_targets(s, since_push, mirror=False):
+def step_targets(s, since_push, mirror=False, pitch_rate=0.0):
     """Joint targets of step ``s`` at ``since_push`` s after the push started (the
-    walking posture before ``delay_s``)."""
-    if since_push < s["delay_s"]:
+    walking posture before ``delay_s``); ``pitch_rate`` (rad/s) feeds the step's
+    optional ``rate_*`` gains."""
+    if since_push < s["delay_s"] - 1e-9:      # (ticks are sums of floats)
         q = list(POSTURE)
     else:
+        w = pitch_rate
+        g = {k: s.get(k, 0.0) * w for k in RATE_KEYS}
         lift = s["knee_lift"] if since_push < s["delay_s"] + s["lift_s"] else s["knee_land"]
-        q = [HIP - s["hip_fwd"], HIP + s["hip_back"], KNEE + lift, KNEE + s["knee_back"],
-             ANKLE + s["ankle_fwd"], ANKLE + s["ankle_back"], s["roll"], s["roll"], -s["roll"],
-             -s["roll"]]
+        q = [HIP - s["hip_fwd"] - g["rate_hip_fwd"], HIP + s["hip_back"] + g["rate_hip_back"],
+             KNEE + lift + g["rate_knee"], KNEE + s["knee_back"],
+             ANKLE + s["ankle_fwd"] + g["rate_ankle"], ANKLE + s["ankle_back"] + g["rate_ankle"],
+             s["roll"], s["roll"], -s["roll"], -s["roll"]]
     if mirror:
         q = [q[1], q[0], q[3], q[2], q[5], q[4], -q[6], -q[7], -q[8], -q[9]]
     return q
@@ -213,14 +224,14 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
     leg_right = mirror
     try:
         n = int(round((duration - body.time) / body.control_dt))
+        s = body.sensors()
         for _ in range(n if fell is None else 0):
             t = body.time
             if step is not None and t >= t_push + step["delay_s"] - 1e-9:
                 if by_load and "step_leg" not in extra:
-                    fsr = body.sensors().fsr
-                    leg_right = bool(fsr[1].sum() < fsr[0].sum())
+                    leg_right = bool(s.fsr[1].sum() < s.fsr[0].sum())
                     extra["step_leg"] = "right" if leg_right else "left"
-                q = step_targets(step, t - t_push, leg_right)
+                q = step_targets(step, t - t_push, leg_right, s.gyro[1])
             elif gait is not None:
                 q = gait_targets(gait, t)
             else:

@@ -66,32 +66,53 @@ def test_a_step_from_the_walk_takes_over_from_the_circuits_state(tmp_path):
     """--from-walk: the CPG walks the body until the step starts, then the step drives
     it from there, with the less loaded leg (--by-load); the run keeps its seed."""
     out = tmp_path / "w"
-    assert main(["open-loop", "--step", "push_34N", "--from-walk", "nao_walking_long_steps",
-                 "--by-load", "--push", "34:0.1:3", "--duration", "3.5", "--out", str(out)]) == 0
+    assert main(["open-loop", "--step", "walk_34N", "--from-walk", "nao_walking_long_steps",
+                 "--by-load", "--push", "34:0.1:3.3", "--duration", "3.8", "--out", str(out)]) == 0
     s = _summary(out)
     step = s["parameters"]["step_values"]
-    start = 3.0 + step["delay_s"]
+    start = 3.3 + step["delay_s"]
     assert start <= s["handover_s"] < start + 0.01 + 1e-9   # the first tick of the step
     assert s["step_leg"] in ("left", "right")
     assert s["seed"] == 0 and s["parameters"]["from_walk"] == "nao_walking_long_steps"
     series = np.load(out / "series.npz")
     assert series["t"][0] == pytest.approx(s["handover_s"] + 0.01)
-    expected = open_loop.step_targets(step, s["handover_s"] - 3.0, s["step_leg"] == "right")
+    expected = open_loop.step_targets(step, s["handover_s"] - 3.3, s["step_leg"] == "right")
     assert np.allclose(series["target"][0], expected)
+    assert not np.allclose(series["target"][0], open_loop.POSTURE)   # the step, at once
     # the body is where the circuit left it: three seconds of walking, not the start
     standing = tmp_path / "s"
-    assert main(["open-loop", "--step", "push_34N", "--push", "34:0.1:3", "--duration", "3.5",
+    assert main(["open-loop", "--step", "walk_34N", "--push", "34:0.1:3.3", "--duration", "3.8",
                  "--out", str(standing)]) == 0
     k = np.searchsorted(np.load(standing / "series.npz")["t"], series["t"][0] - 1e-9)
     assert np.linalg.norm(series["com"][0, :2] - np.load(standing / "series.npz")["com"][k, :2]) \
         > 0.02
 
 
+def test_step_feedback_gains_move_the_joints_by_the_pitch_rate():
+    """The optional rate_* keys add gain x pitch rate to the stepping hip, the other hip,
+    the stepping knee and both ankles (here for the right leg stepping); without
+    them the pitch rate changes nothing, and before delay_s the posture holds."""
+    step = open_loop.load_program("steps", "walk_34N_rate")
+    plain = {k: v for k, v in step.items() if not k.startswith("rate_")}
+    t, w = step["delay_s"], 0.7
+    q0 = np.array(open_loop.step_targets(step, t, True, 0.0))
+    q = np.array(open_loop.step_targets(step, t, True, w))
+    r = {k: step[k] * w for k in open_loop.RATE_KEYS}
+    expected = q0 + np.array([r["rate_hip_back"], -r["rate_hip_fwd"], 0.0, r["rate_knee"],
+                              r["rate_ankle"], r["rate_ankle"], 0, 0, 0, 0])
+    assert np.allclose(q, expected) and not np.allclose(q, q0)
+    assert np.allclose(open_loop.step_targets(plain, t, True, w), q0)
+    assert open_loop.step_targets(step, t - 0.005, True, w) == list(open_loop.POSTURE)
+    # a tick's time is a sum of floats: 20 ms after a push at 9.3 s is 0.01999... s
+    since = 9320 * 0.001 - 9.3
+    assert since < step["delay_s"] and np.allclose(open_loop.step_targets(step, since, True), q0)
+
+
 def test_a_walk_that_falls_before_the_step_hands_nothing_over(tmp_path):
     """200 N for 1.5 s topples the walking robot before a step 1.4 s after the push
     would start: the summary says it fell, with no handover and an empty series."""
     out = tmp_path / "f"
-    assert main(["open-loop", "--step", "push_34N", "--set", "delay_s=1.4", "--from-walk",
+    assert main(["open-loop", "--step", "walk_34N", "--set", "delay_s=1.4", "--from-walk",
                  "nao_walking_long_steps", "--push", "200:1.5:1", "--duration", "3",
                  "--out", str(out)]) == 0
     s = _summary(out)
