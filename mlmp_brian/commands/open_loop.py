@@ -23,7 +23,8 @@ def register(subparsers):
     parser.add_argument("--gait", default=None, metavar="NAME",
                         help="a gait of the programs file (shipped: paper, fast)")
     parser.add_argument("--step", default=None, metavar="NAME",
-                        help="a reactive step taken after the first push (shipped: push_34N)")
+                        help="a reactive step taken after the first push (shipped: push_34N from "
+                             "standing; walk_34N, walk_34N_rate for --from-walk)")
     legs = parser.add_mutually_exclusive_group()
     legs.add_argument("--mirror", action="store_true", help="step with the right leg")
     legs.add_argument("--by-load", dest="by_load", action="store_true",
