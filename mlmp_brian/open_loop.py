@@ -57,6 +57,7 @@ Step keys (left leg forward; ``mirror`` steps with the right leg)
 import json
 import math
 import os
+from types import SimpleNamespace
 
 import numpy as np
 
@@ -261,13 +262,6 @@ def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
     return summary, series
 
 
-class _Ticks:
-    """What :meth:`ClosedLoop.run` calls for progress (``update(n)``), on a callable."""
-
-    def __init__(self, callback):
-        self.update = callback
-
-
 def _walk_until(network, until, pushes, seed, slope_deg, progress=None):
     """The CPG circuit ``network`` walking the body, reflex off, up to ``until`` s."""
     from mlmp_brian.closed_loop import ClosedLoop, LoopConfig
@@ -278,7 +272,8 @@ def _walk_until(network, until, pushes, seed, slope_deg, progress=None):
         duration=until, seed=seed, pushes=list(pushes), reflex=False, slope_deg=slope_deg,
         stop_after_fall=0.0))
     try:
-        failure = loop.run(None if progress is None else _Ticks(progress))
+        # ClosedLoop.run reports progress to an object's update(n)
+        failure = loop.run(None if progress is None else SimpleNamespace(update=progress))
     except BaseException:
         loop.close()
         raise
