@@ -130,6 +130,7 @@ def test_a_walk_that_falls_before_the_step_hands_nothing_over(tmp_path):
     (["--step", "push_34N", "--from-walk", "no_such_network", "--push", "34:0.1:0.05"],
      "no_such_network"),
     (["--step", "push_34N", "--from-walk", "nao_walking", "--push", "34:0.1:1"], "--duration"),
+    (["--gait", "fast", "--seed", "3"], "--seed"),
     (["--gait", "moonwalk"], "unknown gait 'moonwalk'"),
     (["--gait", "fast", "--set", "speed=1"], "unknown key 'speed'"),
     (["--gait", "fast", "--set", "period_s=abc"], "--set"),

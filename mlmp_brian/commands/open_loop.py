@@ -34,7 +34,7 @@ def register(subparsers):
                         help="let this CPG network (name or file) walk the body, reflex off, "
                              "until the step starts; the step then takes over from the "
                              "circuit's state (needs --step, no --gait)")
-    parser.add_argument("--seed", type=int, default=0,
+    parser.add_argument("--seed", type=int, default=None,
                         help="seed of the --from-walk circuit (default 0)")
     parser.add_argument("--push", action="append", default=[], metavar="N:DURATION:TIME[:DIR]",
                         help="a push of N newtons for DURATION s at TIME s, DIR deg of the "
@@ -110,6 +110,10 @@ def run(args):
     if args.from_walk is not None and args.sole_spin is not None:
         raise InputError("the walking network sets the sole friction ([body] sole_spin); "
                          "--sole-spin is for programs from standing", key="--sole-spin")
+    if args.from_walk is None and args.seed is not None:
+        raise InputError("only the --from-walk circuit has a seed; the open-loop programs "
+                         "are deterministic", key="--seed")
+    seed = 0 if args.seed is None else args.seed
     sole_spin = 0.02 if args.sole_spin is None else args.sole_spin
     if not (math.isfinite(sole_spin) and sole_spin >= 0):
         raise InputError(f"expected a torsional friction >= 0 m, got {sole_spin}",
@@ -134,7 +138,7 @@ def run(args):
         try:
             summary, series = open_loop.run(args.duration, gait, step, pushes, args.mirror,
                                             sole_spin, progress=bar.update,
-                                            walk=walk, seed=args.seed,
+                                            walk=walk, seed=seed,
                                             by_load=args.by_load)
         except SimulationFailed as exc:
             print(f"error: the walk of {args.from_walk} before the step failed: {exc}",
@@ -154,7 +158,7 @@ def run(args):
                   "duration_s": args.duration,
                   "sole_spin_m": None if args.from_walk else sole_spin,
                   "programs": str(path or open_loop.programs_path())}
-    summary.update(provenance(seed=args.seed if args.from_walk else None,
+    summary.update(provenance(seed=seed if args.from_walk else None,
                               parameters=parameters))
     write_json(out / "summary.json", summary)
     keys = ("fell", "fall_time_s", "distance_m", "mean_speed_mps", "steps", "step_length_m",
