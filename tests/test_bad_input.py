@@ -120,6 +120,22 @@ def test_exit_status_2_from_the_console_command():
     check_error(res, "sigma_x", "unknown parameter")
 
 
+def test_an_error_stays_one_line_when_brians_cache_is_over_its_limit(tmp_path):
+    """Brian2 logs an INFO notice as it is imported when its code cache is larger
+    than codegen.max_cache_dir_size (MB); a user's cache grows past the default 1 GB.
+    Here a brian_preferences file in the working folder points the cache at a 2 MB
+    folder with a 1 MB limit: the error is still the one line."""
+    cache = tmp_path / "cache"
+    cache.mkdir()
+    (cache / "filler.bin").write_bytes(b"\0" * (2 << 20))
+    (tmp_path / "brian_preferences").write_text(
+        f"codegen.max_cache_dir_size = 1\ncodegen.runtime.cython.cache_dir = '{cache}'\n")
+    res = subprocess.run([sys.executable, "-m", "mlmp_brian", "cell", "--param", "sigma_x=1",
+                          "--duration", "1"], capture_output=True, text=True, timeout=300,
+                         cwd=tmp_path)
+    check_error(res, "sigma_x", "unknown parameter")
+
+
 def test_every_command_has_help(mlmp):
     res = mlmp_subprocess("--help")
     assert res.returncode == 0
