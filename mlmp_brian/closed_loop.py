@@ -539,13 +539,16 @@ class ClosedLoop:
         self._pulses.append((start, start + duration, np.asarray(values, dtype=float)))
 
     def set_parameter(self, key, value):
-        """Change a descending control (or any dimensionless parameter) now."""
+        """Change a descending control (or any dimensionless parameter) now.
+
+        During the start-up ramp a PF ``alpha_MLR`` set here is where the ramp aims
+        (the ramp would otherwise overwrite it on the next tick)."""
         for k in expand_key(self.spec, key, "--at"):
             arr, idx = self._param_target(k)
-            if idx is None:
-                arr[:] = value
-            else:
-                arr[idx] = value
+            sel = slice(None) if idx is None else idx
+            arr[sel] = value
+            if self.startup is not None and k.split(".")[-2:] == ["PF", "alpha_MLR"]:
+                self._alpha_mlr_full[sel] = value
 
     def switch_program(self, program, sensors=None):
         """Switch the RG layer to a motor program (paper Sect. 5.3) now.

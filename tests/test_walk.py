@@ -174,6 +174,22 @@ def test_schedule_changes_descending_control_mid_run(tmp_path):
     assert np.ptp(late) < 0.2 * np.ptp(early)
 
 
+def test_schedule_during_the_startup_ramp_is_where_the_ramp_aims(tmp_path):
+    """An alpha_MLR set by --at during the start-up ramp (5.5 s in the default
+    circuit) is kept: the ramp grows towards it instead of overwriting it."""
+    rc, out, s = _walk(tmp_path, "--duration", "1.5", "--no-reflex",
+                       "--at", "0.5:LHipPitch.PF.alpha_MLR=0.3")
+    assert rc == 0
+    rec = load(out / "recording.npz")
+    names = list(rec["cpg_joint_names"])
+    left, right = names.index("LHipPitch"), names.index("RHipPitch")
+    t, a = rec["t"], rec["PF_alpha_MLR"]
+    late = t > 0.6
+    assert np.all(a[late, 2 * right] > 0.1)           # still ramping towards 1
+    assert a[late, 2 * left] == pytest.approx(0.3 * a[late, 2 * right], rel=1e-3)
+    assert a[late, 2 * left + 1] == pytest.approx(0.3 * a[late, 2 * right + 1], rel=1e-3)
+
+
 # ------------------------------------------------------------- analyses
 def test_landings_ignore_chatter():
     t = np.arange(0, 2, 0.01)
