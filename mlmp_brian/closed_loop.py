@@ -284,7 +284,7 @@ def read_program(spec, name):
         w = f"{where}.joints.{jname}"
         if jname not in spec.joint_names:
             raise InputError(f"unknown joint {jname!r}", src, w)
-        _check_keys(jd, {"pattern", "direction", "PF"}, w, src)
+        _check_keys(jd, {"pattern", "direction", "PF", "SN"}, w, src)
         if jd.get("pattern") not in patterns:
             raise InputError(f"unknown pattern {jd.get('pattern')!r}; declared: "
                              f"{', '.join(patterns)}", src, f"{w}.pattern")
@@ -297,7 +297,25 @@ def read_program(spec, name):
         known = set(spec.models["PF"].parameters) - {"n_in"}    # n_in is set by the builder
         _check_keys(pf, known, f"{w}.PF", src)
         shape = {k: _number(pf, k, f"{w}.PF", src) for k in pf}
-        joints[jname] = (jd["pattern"], int(jd["direction"]), shape)
+        # the program's gating of this joint's reflexes: sensory-neuron parameters by role
+        sn = jd.get("SN", {})
+        if not isinstance(sn, dict):
+            raise InputError("expected a table of sensory neurons by role, e.g. "
+                             "{ AS = { theta = 2.0 } }", src, f"{w}.SN")
+        roles = spec.joints[spec.joint_names.index(jname)].sensors
+        sn_known = set(spec.models["SN"].parameters)
+        gains = {}
+        for role, params in sn.items():
+            if role not in roles:
+                raise InputError(f"joint {jname} has no sensory neuron {role!r}; it has "
+                                 f"{', '.join(roles) or 'none'}", src, f"{w}.SN.{role}")
+            if not isinstance(params, dict):
+                raise InputError(f"expected a table of SN parameters, e.g. "
+                                 f"{{ {', '.join(f'{k} = 1.0' for k in sorted(sn_known))} }}",
+                                 src, f"{w}.SN.{role}")
+            _check_keys(params, sn_known, f"{w}.SN.{role}", src)
+            gains[role] = {k: _number(params, k, f"{w}.SN.{role}", src) for k in params}
+        joints[jname] = (jd["pattern"], int(jd["direction"]), shape, gains)
     rise = None
     if "rise" in raw:
         rise = _number(raw, "rise", where, src)
@@ -430,6 +448,7 @@ class ClosedLoop:
         # an angle sensor reads the first NAO joint its CPG joint drives
         self.q_index = {j: body.index(n) for j, n in first_nao.items()}
         self._sensor_plan = [self._sensor_reader(jj, s) for jj, s in cpg.sensors]
+        self._sn_index = {(jj, s.name): n for n, (jj, s) in enumerate(cpg.sensors)}
         # the body's per-foot contact points (phase resetting needs the landing foot's polygon)
         import pybullet as p
         self._p = p
@@ -564,12 +583,16 @@ class ClosedLoop:
         sf = self.cpg.groups["RG"].variables["sigma_f"].get_value()
         ss = self.cpg.groups["RG"].variables["sigma_s"].get_value()
         pulse = np.zeros(2 * J)
-        for jname, (pattern, direction, shape) in joints.items():
+        for jname, (pattern, direction, shape, gains) in joints.items():
             k = self.spec.joint_names.index(jname)
             for name, value in shape.items():       # the program's PF shape (descending)
                 self.cpg.groups["PF"].variables[name].get_value()[2 * k:2 * k + 2] = value
                 if name == "alpha_MLR" and self.startup is not None:   # the ramp aims there
                     self._alpha_mlr_full[2 * k:2 * k + 2] = value
+            for role, params in gains.items():      # the program's gating of reflexes
+                n = self._sn_index[(k, role)]
+                for name, value in params.items():
+                    self.cpg.groups["SN"].variables[name].get_value()[n] = value
             pat = program["patterns"][pattern]
             sf[2 * k:2 * k + 2] = pat["sigma_f"]
             ss[2 * k:2 * k + 2] = pat["sigma_s"]

@@ -143,6 +143,44 @@ def test_motor_program_with_an_unknown_pf_parameter_is_an_error(tmp_path, capsys
     assert "programs.recovery.joints.LHipPitch.PF.slope" in err and "alpha_MLR" in err
 
 
+def test_motor_program_gates_a_reflex_of_its_joint(tmp_path):
+    """A program's joint may set its sensory neurons' parameters (`SN`): here the
+    left knee's AS receptor (hip at its anterior extreme) gets a threshold the hip
+    never reaches, so its output drops to 0 at the switch; the right knee's does not."""
+    old = 'LKneePitch = { pattern = "plateau", direction = -1 }'
+    assert old in BASE
+    text = BASE.replace(old, 'LKneePitch = { pattern = "plateau", direction = -1, '
+                             'SN = { AS = { theta = -5.0 } } }')
+    out = tmp_path / "run"
+    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out", str(out),
+               "--duration", "1.6", "--push", "34:0.1:1.1"])
+    assert rc == 0
+    switched = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
+    assert switched is not None
+    rec = load(out / "recording.npz")
+    sensors = list(rec["sensor_names"])
+    left, right = sensors.index("LKneePitch:AS"), sensors.index("RKneePitch:AS")
+    t, rho = rec["t"], rec["SN_rho"]
+    before, after = t < switched - 0.02, t > switched + 0.02
+    assert np.max(rho[before, left]) > 0.01          # it was reading the hip
+    assert np.all(rho[after, left] < 1e-6)
+    assert np.max(rho[after, right]) > 0.01
+
+
+@pytest.mark.parametrize("entry,key,listed", [
+    ("SN = { XX = { theta = 1.0 } }", "programs.recovery.joints.LKneePitch.SN.XX", "AS"),
+    ("SN = { AS = { gain = 1.0 } }", "programs.recovery.joints.LKneePitch.SN.AS.gain", "theta"),
+    ("SN = { AS = 1.0 }", "programs.recovery.joints.LKneePitch.SN.AS", "theta")])
+def test_motor_program_with_a_bad_sn_entry_is_an_error(tmp_path, capsys, entry, key, listed):
+    old = 'LKneePitch = { pattern = "plateau", direction = -1 }'
+    text = BASE.replace(old, f'LKneePitch = {{ pattern = "plateau", direction = -1, {entry} }}')
+    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out",
+               str(tmp_path / "run"), "--duration", "0.2"])
+    assert rc == 2
+    err = capsys.readouterr().err
+    assert key in err and listed in err
+
+
 PROGRAM_HEAD = 'window = 0.1            # averaging window (s); foot impacts are one-tick spikes\n'
 
 
