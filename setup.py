@@ -41,7 +41,7 @@ setup(
     },
     install_requires=[
         "brian2>=2.9,<2.10",
-        "pyparsing>=3.0,<4",        # brian2 2.9 parses with names pyparsing 3.3 deprecates
+        "pyparsing>=3.0,<3.3",      # brian2 2.9 parses with the names 3.3 deprecates (warnings)
         "numpy>=1.26,<2.4",
         "scipy>=1.11,<2",
         "matplotlib>=3.8,<4",
