@@ -267,8 +267,9 @@ def read_program(spec, name):
                          "programs")
     raw = programs[name]
     where = f"programs.{name}"
-    _check_keys(raw, {"enabled", "trigger", "threshold", "window", "rise", "mirror_by_load",
-                      "pulse", "pulse_duration", "patterns", "joints"}, where, src)
+    _check_keys(raw, {"enabled", "trigger", "threshold", "window", "rise", "sustained",
+                      "mirror_by_load", "pulse", "pulse_duration", "patterns", "joints"},
+                where, src)
     enabled = _flag(raw, "enabled", where, src, True)
     mirror = _flag(raw, "mirror_by_load", where, src, False)
     trigger = raw.get("trigger", "accel_x")
@@ -321,6 +322,21 @@ def read_program(spec, name):
         rise = _number(raw, "rise", where, src)
         if not rise > 0:
             raise InputError(f"expected a rise > 0 m/s^2, got {rise}", src, f"{where}.rise")
+    sustained = None
+    if "sustained" in raw:     # the reading above `level` on every tick for `duration` s
+        sd = raw["sustained"]
+        if not isinstance(sd, dict):
+            raise InputError("expected { level = m/s^2, duration = s }", src,
+                             f"{where}.sustained")
+        _check_keys(sd, {"level", "duration"}, f"{where}.sustained", src)
+        for k in ("level", "duration"):
+            if k not in sd:
+                raise InputError(f"missing {k!r}: expected {{ level = m/s^2, duration = s }}",
+                                 src, f"{where}.sustained.{k}")
+        sustained = {k: _number(sd, k, f"{where}.sustained", src) for k in ("level", "duration")}
+        if not sustained["duration"] > 0:
+            raise InputError(f"expected a duration > 0 s, got {sustained['duration']}", src,
+                             f"{where}.sustained.duration")
     mirrored = None
     if mirror:      # each entry on the other side's joint (LHipPitch <-> RHipPitch)
         swap = {"L": "R", "R": "L"}
@@ -329,7 +345,7 @@ def read_program(spec, name):
         mirrored = {other.get(n, n): v for n, v in joints.items()}
     return {"name": name, "enabled": enabled, "trigger": trigger,
             "threshold": _number(raw, "threshold", where, src, 4.0),
-            "rise": rise, "mirrored_joints": mirrored,
+            "rise": rise, "sustained": sustained, "mirrored_joints": mirrored,
             "window": _number(raw, "window", where, src, 0.1),
             "pulse": _number(raw, "pulse", where, src, 2.0),
             "pulse_duration": _number(raw, "pulse_duration", where, src, 0.05),
@@ -479,6 +495,11 @@ class ClosedLoop:
         self._accel_window = np.zeros(window)
         self.accel_mean = 0.0
         self._accel_prev = 0.0
+        self._above = 0            # consecutive ticks above the program's sustained level
+        self._sustain_ticks = None
+        if self.program is not None and self.program["sustained"] is not None:
+            self._sustain_ticks = max(1, int(round(self.program["sustained"]["duration"]
+                                                   / self.config.control_dt)))
         # schedule
         self.schedule = sorted(self.config.schedule, key=lambda e: e.time)
         for e in self.schedule:
@@ -715,8 +736,15 @@ class ClosedLoop:
             rise = self.program["rise"]
             rose = rise is not None and self.tick_count > 0 and value - self._accel_prev > rise
             self._accel_prev = value
+            # a sustained force: above a level on every tick of a short time (an
+            # impact is one tick)
+            held = False
+            if self._sustain_ticks is not None:
+                self._above = self._above + 1 if value > self.program["sustained"]["level"] \
+                    else 0
+                held = self._above >= self._sustain_ticks
             if cfg.reflex and self.program_switched_at is None and t > 1.0 and \
-                    (self.accel_mean > self.program["threshold"] or rose):
+                    (self.accel_mean > self.program["threshold"] or rose or held):
                 self.switch_program(self.program, s)
         # injected current: pulses on the control clock
         self.i_drive[:] = 0.0

@@ -199,6 +199,26 @@ def test_rise_trigger_switches_within_a_tick_of_the_push(tmp_path):
     assert switched["rise"] is not None and 1.1 < switched["rise"] <= 1.11 + 1e-9
 
 
+def test_sustained_trigger_switches_on_two_ticks_above_its_level(tmp_path):
+    """`sustained`: the program also switches when the reading stays above a level on
+    every tick of a short time (a push; a foot impact lasts one tick), here sooner
+    than the 0.1 s mean crosses its threshold."""
+    switched = {}
+    for name, extra in (("mean", ""), ("held", "sustained = { level = 5.0, duration = 0.02 }\n")):
+        out = tmp_path / name
+        net = network(tmp_path, BASE.replace(PROGRAM_HEAD, PROGRAM_HEAD + extra), name + ".toml")
+        assert main(["walk", "--network", str(net), "--out", str(out), "--duration", "1.4",
+                     "--push", "34:0.1:1.1"]) == 0
+        switched[name] = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
+    rec = load(tmp_path / "held" / "recording.npz")
+    t, a = rec["t"], rec["accel"][:, 0]
+    # the first tick at which this tick's and the previous tick's readings exceed 5
+    above = (a[1:] > 5.0) & (a[:-1] > 5.0) & (t[1:] > 1.0)
+    assert above.any()
+    assert switched["held"] == pytest.approx(t[1:][above][0], abs=1e-6)
+    assert 1.1 < switched["held"] < switched["mean"]
+
+
 def test_mirror_by_load_gives_the_left_part_to_the_less_loaded_leg(tmp_path):
     """`mirror_by_load`: a program is written with the left leg as the less loaded one;
     if the right sole carries less at the switch, left and right trade places."""
@@ -226,6 +246,13 @@ def test_mirror_by_load_gives_the_left_part_to_the_less_loaded_leg(tmp_path):
 
 
 @pytest.mark.parametrize("extra,key", [("rise = -1.0\n", "programs.recovery.rise"),
+                                       ("sustained = 5.5\n", "programs.recovery.sustained"),
+                                       ("sustained = { level = 5.5 }\n",
+                                        "programs.recovery.sustained.duration"),
+                                       ("sustained = { level = 5.5, duration = 0 }\n",
+                                        "programs.recovery.sustained.duration"),
+                                       ("sustained = { level = 5.5, duration = 0.02, n = 1 }\n",
+                                        "programs.recovery.sustained.n"),
                                        ('mirror_by_load = "yes"\n',
                                         "programs.recovery.mirror_by_load"),
                                        ("enabled = 0\n", "programs.recovery.enabled")])
