@@ -67,10 +67,11 @@ def phase_reset_force(mass_kg):
 # "Walking"): nao_walking_long_steps walks flat ground at 0.09 m/s in 5.8 cm steps
 # (no fall on 20 seeds) but falls backwards within a second on the 11 deg slope and
 # has no recovery program; nao_walking_uphill climbs the slope with the paper's ankle
-# modulation, stays up the 250 s (its Poincare fixed point is the paper's) and stays
-# up longest after the push (it still falls); nao_walking_quarter, which has a
-# recovery program, runs Fig. 8's comparison; --network chooses any circuit for any
-# scenario.
+# modulation and stays up the 250 s (its Poincare fixed point is the paper's);
+# nao_walking_push is the flat circuit with a recovery program that catches the
+# 34 N push at about half the phases of the step, the scenario's among them;
+# nao_walking_quarter runs Fig. 8's comparison; --network chooses any circuit for
+# any scenario.
 SCENARIOS = {
     "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
     "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "
@@ -82,7 +83,7 @@ SCENARIOS = {
                      network="nao_walking_uphill"),
     "push": Scenario("push", "a 34 N push for 0.1 s at t = 9 s from behind; the accelerometer "
                      "switches to the recovery motor program (Sect. 5.3, Fig. 12)",
-                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking_uphill"),
+                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking_push"),
     "phase-reset": Scenario("phase-reset", "Fig. 8: the same push held for a whole step, with "
                             "and without phase resetting (force scaled by mass from 10 N on "
                             "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False,

@@ -171,7 +171,9 @@ def poincare(rec, fp, path, title=""):
 
 
 def pattern_switch(rec, switch_time, path, title=""):
-    """Fig. 12: each joint's pattern space (sigma_s, sigma_f) and its RG trace in time."""
+    """Fig. 12: each joint's pattern space (sigma_s, sigma_f) and, in time, its RG
+    trace and the pattern its PF layer passes on (PF_E - PF_F: a program that acts
+    through the PF shape, theta_MLR's extensor/flexor domination, shows there)."""
     plt = _plt()
     t = rec["t"]
     joints = _names(rec, "cpg_joint_names")
@@ -188,9 +190,14 @@ def pattern_switch(rec, switch_time, path, title=""):
         ax2 = fig.add_subplot(n // 2, 4, 2 * k + 2)
         ax2.plot(t, rec["RG_V"][:, 2 * k], lw=0.6, label="E")
         ax2.plot(t, rec["RG_V"][:, 2 * k + 1], lw=0.6, label="F")
+        if "PF" in rec:
+            ax3 = ax2.twinx()
+            ax3.plot(t, rec["PF"][:, 2 * k] - rec["PF"][:, 2 * k + 1], color="k", lw=0.8)
+            ax3.set_ylim(-1.05, 1.05)
+            ax3.tick_params(labelsize=6)
         if switch_time is not None:
             ax2.axvline(switch_time, color="k", lw=0.6)
-        ax2.set_title(f"{name}: RG V", fontsize=7)
+        ax2.set_title(f"{name}: RG V (E, F); PF E-F (black, right)", fontsize=7)
         ax2.tick_params(labelsize=6)
     fig.suptitle(title or "motor program switch (Fig. 12)")
     return _save(fig, path)

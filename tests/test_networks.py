@@ -3,7 +3,8 @@ circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle 
 the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml; the
 experimental nao_walking_stride.toml and nao_walking_long_steps.toml (slow) take longer
 steps than the quarter circuit; the mirrored form of the ankle PF that
-nao_walking_uphill.toml uses is the same function."""
+nao_walking_uphill.toml uses is the same function; the push circuit
+(nao_walking_push.toml) averages as the flat one while its rate neurons are silent."""
 import json
 
 import pytest
@@ -234,3 +235,46 @@ def test_bad_extends_exit_2(tmp_path, capsys, extends, needle):
     rc = main(["network", "check", str(tmp_path / "child.toml")])
     err = capsys.readouterr().err
     assert rc == 2 and needle in err and "network.extends" in err
+
+
+# ------------------------------------------------------------- the push circuit
+def test_push_circuit_tables_average_like_the_flat_ones():
+    """nao_walking_push adds pitch-rate neurons (VF/VB) onto the hip and knee
+    motoneurons of the flat circuit; its tables scale the other weights for eq. 12's
+    average over n+1 sources, so with VF/VB silent each MN sees the flat circuit's input."""
+    from mlmp_brian.network import build, load_network
+
+    flat, push = load_network("nao_walking_long_steps"), load_network("nao_walking_push")
+    cf, cp = build(flat), build(push)
+    n_flat, n_push = cf.groups["MN"].n_in[:], cp.groups["MN"].n_in[:]
+    for k, (jf, jp) in enumerate(zip(flat.joints, push.joints)):
+        assert jf.name == jp.name
+        extra = set(jp.weights) - set(jf.weights)
+        if jf.name[1:] in ("HipPitch", "KneePitch"):
+            assert extra == {"VF", "VB"}
+        else:
+            assert extra == set() and jp.weights == jf.weights
+        for cell in (0, 1):
+            mn = "MN-E" if cell == 0 else "MN-F"
+            for src, targets in jf.weights.items():
+                if mn in targets:
+                    assert jp.weights[src][mn] / n_push[2 * k + cell] == \
+                        pytest.approx(targets[mn] / n_flat[2 * k + cell], rel=1e-12)
+
+
+def test_push_circuit_rate_neurons_are_silent_until_the_program_switches(tmp_path):
+    import numpy as np
+
+    out = tmp_path / "run"
+    assert main(["walk", "--network", "nao_walking_push", "--duration", "1.6", "--push",
+                 "34:0.1:1.2", "--out", str(out)]) == 0
+    switched = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
+    assert switched is not None and 1.2 < switched <= 1.23
+    rec = load(out / "recording.npz")
+    t, rho, sensors = rec["t"], rec["SN_rho"], list(rec["sensor_names"])
+    before, after = t < switched - 1e-6, t > switched + 1e-6
+    for joint in ("LHipPitch", "RHipPitch", "LKneePitch", "RKneePitch"):
+        for role in ("VF", "VB"):
+            n = sensors.index(f"{joint}:{role}")
+            assert np.all(rho[before, n] < 1e-12)
+            assert np.max(rho[after, n]) > 0.01       # reading the pitch rate
