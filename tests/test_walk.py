@@ -349,11 +349,35 @@ def test_push_triggers_the_recovery_program(tmp_path):
 
 
 @pytest.mark.slow
-@pytest.mark.xfail(reason="not reached: with the recovery program the robot falls 0.9 s after "
-                          "the 34 N push (without it after 1.9 s)", strict=False)
 def test_push_with_reflex_stands_5s_later(tmp_path):
+    """The issue's push: 34 N for 0.1 s at 9 s from behind; the program switches
+    within 30 ms and the robot is standing 5 s after the push."""
     rc, out, s = _walk(tmp_path, "--scenario", "push")
+    assert rc == 0
+    assert s["program_switched_at_s"] <= 9.03 + 1e-9
     assert s["standing_5s_after_push"]
+
+
+@pytest.mark.slow
+def test_push_without_reflex_falls(tmp_path):
+    rc, out, s = _walk(tmp_path, "--scenario", "push", "--no-reflex")
+    assert rc == 0
+    assert s["program_switched_at_s"] is None
+    assert s["fell"] and s["fall_time_s"] < 10.0
+
+
+@pytest.mark.slow
+def test_push_circuit_stands_after_the_push_at_most_phases_of_the_step(tmp_path):
+    """Not only the scenario's phase: pushes at 13 times over half a gait cycle
+    (8.9-9.5 s, seed 0); README "Push" has the counts on other seeds."""
+    standing = 0
+    for k in range(13):
+        t = round(8.9 + 0.05 * k, 2)
+        rc, out, s = _walk(tmp_path, "--scenario", "push", "--push", f"34:0.1:{t}",
+                           "--duration", f"{t + 5.2:.2f}", name=f"t{k}")
+        assert rc == 0
+        standing += bool(s["standing_5s_after_push"])
+    assert standing >= 10, standing          # measured: 10 of 13 (README, "Push")
 
 
 def test_phase_lag_of_known_sines():

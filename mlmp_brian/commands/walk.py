@@ -54,7 +54,8 @@ def register(subparsers):
     parser.add_argument("--network", default=None, metavar="FILE",
                         help="network file or shipped name (default the scenario's: "
                              "nao_walking_long_steps for flat, nao_walking_quarter for "
-                             "phase-reset, nao_walking_uphill for uphill, long and push)")
+                             "phase-reset, nao_walking_uphill for uphill and long, "
+                             "nao_walking_push for push)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a network value: POP.param, JOINT.POP.param, JOINT.M, "
                              "JOINT.posture (JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
