@@ -591,7 +591,8 @@ class ClosedLoop:
                 self._alpha_mlr_full[sel] = value
 
     def switch_program(self, program, sensors=None):
-        """Switch the RG layer to a motor program (paper Sect. 5.3) now.
+        """Switch to a motor program (paper Sect. 5.3) now: its RG patterns and pulses,
+        and the PF shapes and sensory-neuron parameters its joints give.
 
         A program with ``mirror_by_load`` is written for the left leg as the less
         loaded one (the leg that can step); when the right sole carries less than

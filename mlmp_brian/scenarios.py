@@ -69,7 +69,7 @@ def phase_reset_force(mass_kg):
 # has no recovery program; nao_walking_uphill climbs the slope with the paper's ankle
 # modulation and stays up the 250 s (its Poincare fixed point is the paper's);
 # nao_walking_push is the flat circuit with a recovery program that catches the
-# 34 N push at about half the phases of the step, the scenario's among them;
+# 34 N push at 40 of 65 phases and seeds measured, the scenario's among them;
 # nao_walking_quarter runs Fig. 8's comparison; --network chooses any circuit for
 # any scenario.
 SCENARIOS = {
