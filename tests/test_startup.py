@@ -107,6 +107,16 @@ def test_at_landing_limits_the_reset_to_some_joints(tmp_path):
     assert np.all(drive[late, roll] == 0)
 
 
+def pushed_walk(tmp_path, text):
+    """1.6 s of the network ``text`` pushed with 34 N at 1.1 s: (switch time, recording)."""
+    out = tmp_path / "run"
+    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out", str(out),
+               "--duration", "1.6", "--push", "34:0.1:1.1"])
+    assert rc == 0
+    switched = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
+    return switched, load(out / "recording.npz")
+
+
 def test_motor_program_sets_the_pf_shape_of_its_joints(tmp_path):
     """A recovery program's joint may carry PF parameters (here the slope control
     alpha_MLR): they take effect at the switch, on that joint only."""
@@ -114,14 +124,8 @@ def test_motor_program_sets_the_pf_shape_of_its_joints(tmp_path):
     assert old in BASE
     text = BASE.replace(old, 'LHipPitch = { pattern = "quiescent", direction = 1, '
                              'PF = { alpha_MLR = 6.0 } }')
-    out = tmp_path / "run"
-    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out", str(out),
-               "--duration", "1.6", "--push", "34:0.1:1.1"])
-    assert rc == 0
-    s = json.loads((out / "summary.json").read_text())
-    switched = s["program_switched_at_s"]
+    switched, rec = pushed_walk(tmp_path, text)
     assert switched is not None and 1.1 <= switched <= 1.3
-    rec = load(out / "recording.npz")
     names = list(rec["cpg_joint_names"])
     t, a = rec["t"], rec["PF_alpha_MLR"]
     hip, other = 2 * names.index("LHipPitch"), 2 * names.index("RHipPitch")
@@ -151,13 +155,8 @@ def test_motor_program_gates_a_reflex_of_its_joint(tmp_path):
     assert old in BASE
     text = BASE.replace(old, 'LKneePitch = { pattern = "plateau", direction = -1, '
                              'SN = { AS = { theta = -5.0 } } }')
-    out = tmp_path / "run"
-    rc = main(["walk", "--network", str(network(tmp_path, text)), "--out", str(out),
-               "--duration", "1.6", "--push", "34:0.1:1.1"])
-    assert rc == 0
-    switched = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
+    switched, rec = pushed_walk(tmp_path, text)
     assert switched is not None
-    rec = load(out / "recording.npz")
     sensors = list(rec["sensor_names"])
     left, right = sensors.index("LKneePitch:AS"), sensors.index("RKneePitch:AS")
     t, rho = rec["t"], rec["SN_rho"]
