@@ -56,7 +56,7 @@ setup(
         "imageio-ffmpeg>=0.5,<1",
     ],
     extras_require={
-        "test": ["pytest>=8,<10"],
+        "test": ["pytest>=8,<10", "hypothesis>=6.100,<7"],
     },
     entry_points={"console_scripts": ["mlmp = mlmp_brian.cli:main"]},
 )
