@@ -54,6 +54,7 @@ import pybullet as p
 
 from mlmp_brian import nao_model
 from mlmp_brian.errors import InputError
+from mlmp_brian.geometry import convex_hull
 
 #: standard gravity (m/s^2)
 GRAVITY = 9.81
@@ -131,36 +132,6 @@ class Sensors:
     support_polygon: np.ndarray
     base_position: np.ndarray
     base_orientation: np.ndarray
-
-
-def convex_hull(points):
-    """Counter-clockwise convex hull of 2-D points (Andrew's monotone chain).
-
-    Parameters
-    ----------
-    points : array_like, shape (n, 2)
-
-    Returns
-    -------
-    ndarray, shape (k, 2)
-    """
-    pts = sorted(set(map(tuple, np.asarray(points, dtype=float).reshape(-1, 2))))
-    if len(pts) <= 2:
-        return np.array(pts, dtype=float).reshape(-1, 2)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower, upper = [], []
-    for pt in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], pt) <= 0:
-            lower.pop()
-        lower.append(pt)
-    for pt in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], pt) <= 0:
-            upper.pop()
-        upper.append(pt)
-    return np.array(lower[:-1] + upper[:-1], dtype=float)
 
 
 def _fsr_distribution(positions):
@@ -386,11 +357,11 @@ class NaoBody:
         self._reset_torso((0.0, 0.0, 0.0), orientation)
         # move the robot so that the soles' centres rest on the ground at the origin
         soles = []
-        for side, link in zip((1.0, -1.0), self._foot_links):
-            state = p.getLinkState(self.robot_id, link, computeForwardKinematics=1, **kw)
+        for foot, side in enumerate((1.0, -1.0)):
+            pos, rot = self._foot_pose(foot)
             local = np.array([nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y,
                               -nao_model.FOOT_HEIGHT])
-            soles.append(np.array(state[4]) + _rotation(state[5]) @ local)
+            soles.append(pos + rot @ local)
         mid = 0.5 * (soles[0] + soles[1])
         drop = min(float(self.ground_normal @ s) for s in soles) - float(self.ground_normal @ mid)
         # mid projected on the plane goes to the origin, then the lower sole touches it
@@ -619,6 +590,44 @@ class NaoBody:
             self.ball_ids.append(ball)
 
     # ---------------------------------------------------------------- sensors
+    def _foot_pose(self, foot):
+        """Position (m) and rotation matrix of foot ``foot``'s link frame (0 left, 1 right)."""
+        state = p.getLinkState(self.robot_id, self._foot_links[foot],
+                               computeForwardKinematics=1, **self._kw)
+        return np.array(state[4]), _rotation(state[5])
+
+    def foot_polygon(self, foot):
+        """The outline of one sole projected on the ground, now.
+
+        The sole's rectangle (``nao_model.SOLE_LENGTH`` by ``SOLE_WIDTH``, centred
+        at ``SOLE_CENTER_X``, ``SOLE_CENTER_Y``) in the plane of the sole, put in
+        the world with the foot's current pose and projected along z.  Unlike
+        :attr:`Sensors.support_polygon` (the hull of the contact points) it does
+        not depend on which corners touch: phase resetting asks whether the CoM
+        is over the landing foot.
+
+        Parameters
+        ----------
+        foot : int
+            0 for the left foot, 1 for the right one.
+
+        Returns
+        -------
+        ndarray, shape (4, 2)
+            The corners x and y (m), counter-clockwise seen from above while the
+            sole faces the ground.
+        """
+        if foot not in (0, 1):
+            raise InputError(f"foot must be 0 (left) or 1 (right), got {foot!r}", key="foot")
+        pos, rot = self._foot_pose(foot)
+        side = 1.0 if foot == 0 else -1.0
+        hl, hw = nao_model.SOLE_LENGTH / 2, nao_model.SOLE_WIDTH / 2
+        cx, cy = nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y
+        corners = np.array([[cx - hl, cy - hw], [cx + hl, cy - hw], [cx + hl, cy + hw],
+                            [cx - hl, cy + hw]])
+        local = np.column_stack([corners, np.full(4, -nao_model.FOOT_HEIGHT)])
+        return (pos + local @ rot.T)[:, :2]
+
     def _torso_frame(self, com, orientation):
         rot = _rotation(orientation)
         return np.asarray(com) - rot @ self._base_inertial, rot
