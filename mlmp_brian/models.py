@@ -219,7 +219,20 @@ def load_model(spec, relative_to=None, referenced_from=None):
         src, key = referenced_from or (None, None)
         raise InputError(f"equation file {str(path)!r} not found (built-in models: "
                          f"{', '.join(builtin_models())})", src, key)
-    text = path.read_text(encoding="utf-8")
+    sections = _sections(path.read_text(encoding="utf-8"), path)
+    params, comments = _parameters(sections["parameters"], path)
+    ports = _ports(sections["ports"], path)
+    eq_lines = [raw for _, raw in sections["equations"]]
+    eq_lineno = [lineno for lineno, _ in sections["equations"]]
+    equations = "\n".join(eq_lines)
+    eqs = _parse_equations(eq_lines, eq_lineno, params, path)
+    output, state, coupling, slow = _check_ports(ports, eqs.names, path)
+    return NeuronModel(path.stem, path, equations, params, output, state, coupling=coupling,
+                       slow_coupling=slow, comments=comments)
+
+
+def _sections(text, path):
+    """The file's lines by section: ``{section: [(line number, raw line), ...]}``."""
     sections = {s: [] for s in _SECTIONS}
     current = None
     for lineno, raw in enumerate(text.splitlines(), 1):
@@ -240,9 +253,13 @@ def load_model(spec, relative_to=None, referenced_from=None):
         sections[current].append((lineno, raw))
     if not sections["equations"]:
         raise InputError("no [equations] section", path)
+    return sections
 
+
+def _parameters(lines, path):
+    """``[parameters]`` lines -> (defaults, comments)."""
     params, comments = {}, {}
-    for lineno, raw in sections["parameters"]:
+    for lineno, raw in lines:
         body, _, comment = raw.partition("#")
         name, eq, value = body.partition("=")
         name = name.strip()
@@ -253,9 +270,13 @@ def load_model(spec, relative_to=None, referenced_from=None):
             raise InputError(f"parameter {name!r} declared twice", path, f"line {lineno}")
         params[name] = parse_quantity(value.strip(), path, f"line {lineno} ({name})")
         comments[name] = comment.strip()
+    return params, comments
 
+
+def _ports(lines, path):
+    """``[ports]`` lines -> ``{port: [variable, ...]}``."""
     ports = {}
-    for lineno, raw in sections["ports"]:
+    for lineno, raw in lines:
         body = raw.partition("#")[0]
         key, eq, value = body.partition("=")
         key = key.strip()
@@ -263,16 +284,14 @@ def load_model(spec, relative_to=None, referenced_from=None):
             raise InputError(f"unknown port line {raw.strip()!r}; expected one of "
                              f"{', '.join(_PORT_KEYS)} = VARIABLE", path, f"line {lineno}")
         ports[key] = [v.strip() for v in value.split(",") if v.strip()]
+    return ports
 
-    eq_lines = []
-    eq_lineno = []
-    for lineno, raw in sections["equations"]:
-        eq_lines.append(raw)
-        eq_lineno.append(lineno)
-    equations = "\n".join(eq_lines)
+
+def _parse_equations(eq_lines, eq_lineno, params, path):
+    """Brian2 ``Equations`` of the section; every identifier declared somewhere."""
     from brian2 import Equations
     try:
-        eqs = Equations(equations)
+        eqs = Equations("\n".join(eq_lines))
     except Exception as exc:  # Brian2 raises several types for syntax/unit errors
         bad = _first_bad_line(eq_lines, eq_lineno)
         raise InputError(f"equations do not parse: {str(exc).splitlines()[0] if str(exc) else exc!r}",
@@ -286,27 +305,31 @@ def load_model(spec, relative_to=None, referenced_from=None):
     if clash:
         raise InputError(f"{', '.join(sorted(clash))} declared both as a variable and as a "
                          "parameter", path, "[parameters]")
+    return eqs
+
+
+def _check_ports(ports, names, path):
+    """(output, state, coupling, slow_coupling), each a declared variable."""
     if "output" not in ports or len(ports["output"]) != 1:
         raise InputError("missing 'output = VARIABLE' in [ports]", path, "[ports]")
     output = ports["output"][0]
-    if output not in eqs.names:
+    if output not in names:
         raise InputError(f"output {output!r} is not a variable of the equations "
-                         f"(declared: {', '.join(sorted(eqs.names))})", path, "[ports] output")
+                         f"(declared: {', '.join(sorted(names))})", path, "[ports] output")
     state = tuple(ports.get("state", ()))
     for s in state:
-        if s not in eqs.names:
+        if s not in names:
             raise InputError(f"state variable {s!r} is not declared in the equations", path,
                              "[ports] state")
     coupling = ports.get("coupling", [output])[0]
-    if coupling not in eqs.names:
+    if coupling not in names:
         raise InputError(f"coupling variable {coupling!r} is not declared in the equations",
                          path, "[ports] coupling")
     slow = ports.get("slow_coupling", [None])[0]
-    if slow is not None and slow not in eqs.names:
+    if slow is not None and slow not in names:
         raise InputError(f"slow coupling variable {slow!r} is not declared in the equations",
                          path, "[ports] slow_coupling")
-    return NeuronModel(path.stem, path, equations, params, output, state, coupling=coupling,
-                       slow_coupling=slow, comments=comments)
+    return output, state, coupling, slow
 
 
 #: names the builder and the driver declare for every group, besides a model's own
