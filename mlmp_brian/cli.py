@@ -3,14 +3,15 @@
 Each subcommand lives in ``mlmp_brian/commands/<name>.py`` with two functions:
 ``register(subparsers)`` (argparse only, no heavy imports) and ``run(args)``
 (returns the exit status).  Bad input raises :class:`~mlmp_brian.errors.InputError`,
-reported here as one line on stderr with exit status 2.
+reported here as one line on stderr with exit status 2; a simulation that stops on
+invalid state (:class:`~mlmp_brian.errors.SimulationFailed`) is one line and exit 1.
 """
 import argparse
 import importlib
 import sys
 
 from mlmp_brian import __version__
-from mlmp_brian.errors import InputError
+from mlmp_brian.errors import InputError, SimulationFailed
 
 #: subcommand modules (``open_loop`` is ``mlmp open-loop``), in the order ``mlmp --help`` lists them
 COMMANDS = ("cell", "figure", "network", "stand", "walk", "open_loop", "sweep")
@@ -47,6 +48,9 @@ def main(argv=None):
     except InputError as exc:
         print(f"mlmp {args.command}: error: {exc}", file=sys.stderr)
         return 2
+    except SimulationFailed as exc:   # the run's result, not a bug: no traceback
+        print(f"mlmp {args.command}: failed: {exc}", file=sys.stderr)
+        return 1
     except KeyboardInterrupt:
         print(f"mlmp {args.command}: interrupted", file=sys.stderr)
         return 130

@@ -1,8 +1,9 @@
-"""Reproducibility and safe output: versions, seeds, atomic writes.
+"""Reproducibility and safe output: versions, compiler flags, seeds, atomic writes.
 
-Every run stores its seed, parameters and package versions with its output, and
-every file is written to a temporary name and then renamed, so that a file that
-exists under its final name is complete.
+Every run stores its seed, parameters, package versions and the flags its
+Brian2 code was compiled with beside its output, and every file is written to a
+temporary name and then renamed, so that a file that exists under its final
+name is complete.  Output folders and files are checked before a run starts.
 """
 import contextlib
 import datetime
@@ -28,12 +29,33 @@ def versions():
     return out
 
 
+def compiler():
+    """How Brian2 turns the equations into code: target, compiler and its flags.
+
+    Closed-loop walks differ in the last bits between CPUs and flags
+    (``-march=native``, ``-ffast-math``), so a result keeps the flags it was made with.
+    """
+    try:
+        from brian2 import prefs
+        from brian2.codegen.cpp_prefs import get_compiler_and_args
+    except ImportError:  # pragma: no cover - brian2 is a dependency
+        return None
+    import sysconfig
+    name, flags = get_compiler_and_args()
+    return {"target": str(prefs.codegen.target), "compiler": name,
+            "cc": sysconfig.get_config_var("CC"), "cflags": sysconfig.get_config_var("CFLAGS"),
+            "extra_compile_args": list(flags),
+            "extra_link_args": list(prefs.codegen.cpp.extra_link_args),
+            "define_macros": [list(m) for m in prefs.codegen.cpp.define_macros]}
+
+
 def provenance(seed=None, parameters=None, **extra):
-    """A dictionary to store beside a result: seed, parameters, versions, time."""
+    """A dictionary to store beside a result: seed, parameters, versions, compiler, time."""
     info = {
         "seed": seed,
         "parameters": parameters if parameters is not None else {},
         "versions": versions(),
+        "compiler": compiler(),
         "created": datetime.datetime.now(datetime.timezone.utc).isoformat(timespec="seconds"),
         "host": platform.node(),
     }
@@ -41,15 +63,67 @@ def provenance(seed=None, parameters=None, **extra):
     return info
 
 
-def output_folder(path):
-    """Create the output folder ``path`` (and its parents); an existing file there is
-    an :class:`~mlmp_brian.errors.InputError`.  Returns it as a :class:`Path`."""
+def _missing_parents(path):
+    """``path`` and its ancestors that do not exist yet, deepest first."""
+    missing = []
+    for p in [path, *path.parents]:
+        if p.exists():
+            break
+        missing.append(p)
+    return missing
+
+
+def _writable(folder, option, what):
+    """Probe ``folder`` with a temporary file; InputError if nothing can be written."""
+    from mlmp_brian.errors import InputError
+    try:
+        with tempfile.TemporaryFile(dir=folder):
+            pass
+    except OSError as exc:
+        raise InputError(f"cannot write into {folder} ({exc.strerror or exc}); expected "
+                         f"{what}", option) from None
+
+
+def output_folder(path, option="--out"):
+    """Create the output folder ``path`` (and its parents) and check it is writable.
+
+    Everything is checked before a run, so that a long simulation never fails at
+    its end on a bad folder: a path that is a file, cannot be created or cannot be
+    written is an :class:`~mlmp_brian.errors.InputError` naming ``option``, and
+    folders made for it are removed again.  Returns the folder as a :class:`Path`.
+    """
     from mlmp_brian.errors import InputError
     out = Path(path)
+    what = "a folder that can be created and written"
     if out.exists() and not out.is_dir():
-        raise InputError("output path exists and is not a folder", source=out)
-    out.mkdir(parents=True, exist_ok=True)
+        raise InputError(f"{out} exists and is not a folder; expected {what}", option)
+    created = _missing_parents(out)
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+        _writable(out, option, what)
+    except BaseException as exc:
+        for p in created:       # deepest first: leave the file system as it was
+            with contextlib.suppress(OSError):
+                p.rmdir()
+        if isinstance(exc, OSError):
+            raise InputError(f"cannot create the folder {out} ({exc.strerror or exc}); "
+                             f"expected {what}", option) from None
+        raise
     return out
+
+
+def output_file(path, option="--out"):
+    """Check before a run that the file ``path`` can be written (its folder is made).
+
+    An existing folder at ``path``, or a folder that cannot be created or written,
+    is an :class:`~mlmp_brian.errors.InputError` naming ``option``.
+    """
+    from mlmp_brian.errors import InputError
+    path = Path(path)
+    if path.is_dir():
+        raise InputError(f"{path} is a folder; expected a file name", option)
+    output_folder(path.parent if str(path.parent) else ".", option)
+    return path
 
 
 @contextlib.contextmanager

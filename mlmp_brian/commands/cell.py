@@ -46,15 +46,36 @@ def parse_assignments(items, source):
     return out
 
 
+def check_time_constants(params, source="--param"):
+    """Time constants (parameters in seconds) must be > 0: each divides a derivative.
+
+    ``params`` are the checked quantities of
+    :func:`mlmp_brian.single_cell.cell_parameters`; a zero or negative one is an
+    :class:`~mlmp_brian.errors.InputError` naming it (Brian2 would divide by it).
+    """
+    from brian2 import second
+    from brian2.units.fundamentalunits import get_dimensions
+    from mlmp_brian.errors import InputError
+    for name, value in params.items():
+        if get_dimensions(value) == second.dim and not float(value / second) > 0:
+            raise InputError(f"expected a time constant > 0 s, got {float(value / second):g} s",
+                             source, name)
+
+
 def run(args):
     from mlmp_brian.errors import InputError
-    from mlmp_brian.provenance import dumps_line, write_json, provenance
+    from mlmp_brian.models import load_model
+    from mlmp_brian.provenance import dumps_line, output_file, provenance, write_json
     from mlmp_brian.simulate import parse_pulse
-    from mlmp_brian.single_cell import simulate_cell, summarize, write_trace
+    from mlmp_brian.single_cell import cell_parameters, simulate_cell, summarize, write_trace
     if args.duration <= 0 or args.dt <= 0 or args.dt >= args.duration:
         raise InputError("expected 0 < dt < duration", "--duration/--dt")
     params = parse_assignments(args.param, "--param")
+    check_time_constants(cell_parameters(load_model(args.model), params))
     pulses = [parse_pulse(p) for p in args.pulse]
+    if args.out:   # checked before the run, which may be long
+        output_file(args.out)
+        output_file(str(args.out) + ".json")
     trace = simulate_cell(params, args.duration, pulses, model=args.model, dt=args.dt,
                           method=args.method)
     m = trace["model"]

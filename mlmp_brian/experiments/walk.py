@@ -1,0 +1,389 @@
+"""The closed-loop walk of the simulated NAO as a library call (paper Sect. 4-5).
+
+:func:`run_walk` is what ``mlmp walk``, the sweep's ``walk`` task and the tests
+call: a :class:`WalkOptions` (a scenario and what replaces its defaults) and an
+output folder in, the ``summary.json`` fields out.  The folder receives
+``summary.json``, the recording ``recording.npz`` (every joint, neuron
+population, contact and torso signal per control tick), PNG plots (joint angles,
+neurons, torso, gait; the Poincaré figures for ``long``, Fig. 12 after a push,
+Fig. 8 for ``phase-reset``) and with ``video`` an MP4.  A run whose network or
+body becomes invalid (NaN, explosion) ends with ``status: failed`` and a reason
+and keeps its recording.
+
+Example::
+
+    from mlmp_brian.experiments.walk import WalkOptions, run_walk
+    summary = run_walk(WalkOptions(scenario="push", duration=10.0, seed=0), "runs/push")
+    print(summary["fell"], summary["distance_m"])
+"""
+import copy
+import math
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+from mlmp_brian.errors import InputError
+
+#: the fields ``mlmp walk`` prints as its one-line summary
+PRINTED = ("scenario", "status", "simulated_s", "fell", "fall_time_s", "distance_m",
+           "mean_speed_mps", "steps", "step_length_m", "lateral_drift_m", "real_time_factor")
+#: the per-run fields of the Fig. 8 comparison
+COMPARED = ("fell", "fall_time_s", "distance_m", "mean_speed_mps", "steps", "phase_resets",
+            "status")
+
+
+@dataclass
+class WalkOptions:
+    """One walk: a scenario and what replaces its defaults (None keeps the scenario's).
+
+    Attributes
+    ----------
+    scenario : str
+        A name of :data:`mlmp_brian.scenarios.SCENARIOS` (or an alias).
+    duration : float, optional
+        Simulated time (s).
+    slope : float, optional
+        Ground slope (deg, positive uphill).
+    pushes : list, optional
+        Pushes replacing the scenario's: ``"N:DURATION:TIME[:DIR]"`` strings (N, s, s,
+        deg of the heading, 0 from behind) or ``(force N, duration s, start s, dir deg)``.
+    phase_resetting, reflex, slope_modulation : bool, optional
+        Phase resetting at foot landing (Sect. 4.3), the recovery motor program
+        (Sect. 5.3), the paper's ankle modulation scaled by slope / 11 deg.
+    sole_spin : float, optional
+        Torsional friction of the sole contacts (m); None: the network's [body] value.
+    seed : int
+        Seed of the initial membrane potentials.
+    video : bool
+        Also write an MP4 video and a snapshot.
+    network : str, optional
+        Network file or shipped name replacing the scenario's.
+    settings : list of (str, object)
+        ``--set`` overrides in order (a later one wins; a joint may be a glob).
+    schedule : list of str
+        ``"TIME:KEY=VALUE"`` descending-control changes during the run (``--at``).
+    """
+
+    scenario: str = "flat"
+    duration: float = None
+    slope: float = None
+    pushes: list = None
+    phase_resetting: bool = None
+    reflex: bool = None
+    slope_modulation: bool = None
+    sole_spin: float = None
+    seed: int = 0
+    video: bool = False
+    network: str = None
+    settings: list = field(default_factory=list)
+    schedule: list = field(default_factory=list)
+
+
+def _expand_settings(pairs, spec):
+    """``[(KEY, VALUE)]`` -> ``{key: value text}`` with glob joints expanded, in order."""
+    from mlmp_brian.closed_loop import expand_key
+    out = {}
+    for key, value in pairs:
+        for k in expand_key(spec, str(key).strip()):
+            out[k] = str(value).strip()
+    return out
+
+
+def _override_scenario(sc, options):
+    """Apply the options that replace a scenario's defaults (checked: InputError)."""
+    from mlmp_brian.commands.stand import parse_push
+    if options.duration is not None:
+        if not (math.isfinite(options.duration) and options.duration > 0):
+            raise InputError(f"duration must be > 0 s, got {options.duration}", key="--duration")
+        sc.duration = options.duration
+    if options.slope is not None:
+        if not math.isfinite(options.slope):
+            raise InputError("slope must be finite", key="--slope")
+        sc.slope_deg = options.slope
+    spin = options.sole_spin
+    if spin is not None and not (math.isfinite(spin) and spin >= 0):
+        raise InputError(f"expected a torsional friction >= 0 m, got {spin}", key="--sole-spin")
+    if options.pushes is not None:
+        sc.pushes = [parse_push(p) if isinstance(p, str) else tuple(p) for p in options.pushes]
+    for name in ("phase_resetting", "reflex", "slope_modulation"):
+        if getattr(options, name) is not None:
+            setattr(sc, name, getattr(options, name))
+    if options.network is not None:
+        sc.network = options.network
+    return sc
+
+
+def prepare(options):
+    """Scenario, network spec, loop configuration and expanded ``--set`` settings.
+
+    Everything is checked here, before any simulation: bad input raises
+    :class:`~mlmp_brian.errors.InputError`.
+    """
+    from mlmp_brian import scenarios
+    from mlmp_brian.closed_loop import LoopConfig, parse_schedule
+    from mlmp_brian.network import load_network
+
+    sc = _override_scenario(scenarios.get_scenario(options.scenario), options)
+    base = load_network(sc.network)
+    settings = {}
+    if sc.slope_modulation:
+        settings.update(_expand_settings(scenarios.slope_modulation(sc.slope_deg).items(), base))
+    pairs = options.settings.items() if isinstance(options.settings, dict) else options.settings
+    settings.update(_expand_settings(pairs, base))
+    spec = load_network(sc.network, overrides=settings)
+    schedule = [parse_schedule(x) for x in options.schedule]
+    config = LoopConfig(duration=sc.duration, slope_deg=sc.slope_deg, pushes=list(sc.pushes),
+                        phase_resetting=sc.phase_resetting, reflex=sc.reflex,
+                        schedule=schedule, seed=options.seed, sole_spin=options.sole_spin,
+                        video_every=4 if options.video else 0)
+    return sc, spec, config, settings
+
+
+def _loop_facts(loop, rec, failure, wall, config):
+    """What a finished loop tells the summary: fall, gait, resets, program switch, mass."""
+    from mlmp_brian.analysis.gait import gait_summary, landings
+    g = gait_summary(rec["t"], rec["com"], rec["torso_rpy"], rec["contact"],
+                     config.slope_deg, loop.fell_at)
+    return {
+        "failure": failure, "simulated_s": float(loop.body.time), "wall_s": wall,
+        "fell": loop.fell_at is not None, "fall_time_s": loop.fell_at, "gait": g,
+        "landings": landings(rec["t"], rec["contact"]),
+        "phase_resets": list(loop.reset_times),
+        "program_switched_at_s": loop.program_switched_at,
+        "program_mirrored": loop.program_mirrored,
+        "total_mass_kg": loop.body.total_mass(),
+        "sole_spin_m": loop.body.sole_spin,
+        "standing_at_end": not loop.body.fell(),
+    }
+
+
+def simulate(spec, config, out_dir=None, video=False, label="walk", record_name="recording.npz",
+             progress=None):
+    """Run one closed loop; return (loop facts, recording arrays).
+
+    The recording is written to ``out_dir / record_name`` also when the run fails.
+    ``progress(total_ticks, label)`` makes the progress bar (default
+    :func:`mlmp_brian.progress.bar`, quiet in batches).
+    """
+    from mlmp_brian.closed_loop import ClosedLoop
+    from mlmp_brian.progress import bar
+
+    loop = ClosedLoop(spec, config)
+    camera = None
+    try:
+        if video:
+            from mlmp_brian.camera import FollowCamera
+            camera = FollowCamera(loop.body)
+            loop.camera = camera
+        ticks = int(round(config.duration / config.control_dt))
+        shown = progress(ticks, label) if progress is not None else bar(ticks, label)
+        t0 = time.perf_counter()
+        try:
+            failure = loop.run(shown)
+        finally:
+            shown.close()
+        wall = time.perf_counter() - t0
+        rec = loop.recorder.arrays()
+        if out_dir is not None:
+            loop.recorder.save(Path(out_dir) / record_name)
+        facts = _loop_facts(loop, rec, failure, wall, config)
+        if camera is not None and out_dir is not None and camera.frames:
+            camera.write_video(Path(out_dir) / f"{label}.mp4", fps=1.0 / (4 * config.control_dt))
+            camera.snapshot(Path(out_dir) / f"{label}_snapshot.png")
+        return facts, rec
+    finally:
+        loop.close()
+
+
+def summary_of(sc, config, facts, seed, settings):
+    """The ``summary.json`` fields of one run, from its facts."""
+    from mlmp_brian.provenance import compiler, versions
+    g = facts["gait"]
+    failure = facts["failure"]
+    out = {
+        "scenario": sc.name,
+        "status": "failed" if failure is not None else "ok",
+        "simulated_s": facts["simulated_s"],
+        "fell": facts["fell"],
+        "fall_time_s": facts["fall_time_s"],
+        **{k: g[k] for k in ("distance_m", "mean_speed_mps", "lateral_drift_m",
+                             "heading_change_deg", "steps", "step_length_m",
+                             "cadence_steps_per_s")},
+        "slope_deg": config.slope_deg,
+        "sole_spin_m": facts["sole_spin_m"],
+        "push": [{"force_n": f, "duration_s": d, "start_s": s, "direction_deg": a}
+                 for f, d, s, a in config.pushes] or None,
+        "phase_resetting": config.phase_resetting,
+        "reflex": config.reflex,
+        "seed": seed,
+        "wall_s": facts["wall_s"],
+        "real_time_factor": facts["simulated_s"] / facts["wall_s"] if facts["wall_s"] else None,
+        "versions": versions(),
+        "compiler": compiler(),
+    }
+    if failure is not None:
+        out["reason"] = failure.reason
+        out["failed_at_s"] = failure.time_s
+    out["phase_resets"] = len(facts["phase_resets"])
+    out["program_switched_at_s"] = facts["program_switched_at_s"]
+    out["program_mirrored"] = facts["program_mirrored"]
+    out["walking_time_s"] = g["walking_time_s"]
+    out["total_mass_kg"] = facts["total_mass_kg"]
+    out["settings"] = {k: str(v) for k, v in settings.items()}
+    return out
+
+
+def plots(rec, facts, out, title):
+    """The four plots of every walk: joint angles, neurons, torso, gait."""
+    from mlmp_brian import walk_plots
+    out = Path(out)
+    walk_plots.joint_angles(rec, out / "joints.png", f"{title}: joint angles")
+    walk_plots.neurons(rec, out / "neurons.png", f"{title}: RG, PF, MN (left side)")
+    walk_plots.torso(rec, out / "torso.png", f"{title}: torso")
+    walk_plots.gait(rec, out / "gait.png", facts["landings"], facts["phase_resets"],
+                    f"{title}: gait")
+
+
+def standing_after(facts, t):
+    """Whether the robot had not fallen by time ``t`` (s) and the run reached it."""
+    if facts["fall_time_s"] is not None:
+        return facts["fall_time_s"] > t
+    return facts["simulated_s"] >= t - 1e-9
+
+
+def poincare_summary(rec, facts, out):
+    """Figs. 10-11: the Poincaré analysis of torso pitch up to the fall; writes the plot."""
+    import numpy as np
+
+    from mlmp_brian import walk_plots
+    from mlmp_brian.analysis.poincare import poincare
+    t = rec["t"]
+    end = len(t)
+    if facts["fall_time_s"] is not None:
+        end = int(np.searchsorted(t, facts["fall_time_s"]))
+    fp = poincare(t[:end], rec["torso_rpy"][:end, 1])
+    walk_plots.poincare({k: v[:end] if getattr(v, "ndim", 0) and len(v) == len(t) else v
+                         for k, v in rec.items()}, fp, Path(out) / "poincare.png",
+                        "torso inclination (pitch): phase diagram, return map, cobweb")
+    return {"r_star": fp["r_star"], "map_slope": fp["map_slope"], "returns": fp["returns"],
+            "fitted": fp["fitted"], "residual_sd": fp["residual_sd"],
+            "section": "torso pitch maxima (inclination velocity + to -)"}
+
+
+def walk_once(sc, spec, config, settings, out, video=False, progress=None):
+    """One walk of a scenario into ``out``: summary (also written), plots; returns it."""
+    from mlmp_brian import walk_plots
+    from mlmp_brian.provenance import write_json
+    facts, rec = simulate(spec, config, out, video=video, label=f"walk-{sc.name}",
+                          progress=progress)
+    summary = summary_of(sc, config, facts, config.seed, settings)
+    if sc.poincare:
+        summary["poincare"] = poincare_summary(rec, facts, out)
+    if config.pushes:
+        end = max(s + d for _, d, s, _ in config.pushes)
+        summary["standing_5s_after_push"] = standing_after(facts, end + 5.0)
+        if facts["program_switched_at_s"] is not None or config.reflex:
+            walk_plots.pattern_switch(rec, facts["program_switched_at_s"], out / "fig12.png",
+                                      f"{sc.name}: motor program switch")
+    write_json(out / "summary.json", summary)
+    plots(rec, facts, out, f"{sc.name}")
+    return summary
+
+
+def gait_period(spec):
+    """Period (s) of the hip pitch rhythm of a network, from an open-loop run of its RG."""
+    import numpy as np
+    from brian2 import second
+
+    from mlmp_brian import engine
+    from mlmp_brian.network import build
+    from mlmp_brian.simulate import antiphase_pulses, run_network
+    engine.configure()
+    cpg = build(spec, open_loop=True, name="period")
+    k = cpg.rg_index(spec.joint_names[0], "E")
+    for name in spec.joint_names:
+        if name.endswith("HipPitch"):
+            k = cpg.rg_index(name, "E")
+            break
+    res = run_network(cpg, 4.0, antiphase_pulses(0.0, 0.05, 2.0), record=[("RG", "V")],
+                      record_dt=float(spec.dt / second))
+    v = res["RG.V"][:, k]
+    t = res["t"]
+    up = t[np.flatnonzero((v[1:] > 0) & (v[:-1] <= 0))]
+    up = up[up > 1.0]
+    return float(np.median(np.diff(up))) if len(up) > 2 else 0.75
+
+
+def fig8_push(spec):
+    """Fig. 8's push for this body and circuit: the same force per kg, held one step."""
+    from mlmp_brian import scenarios
+    from mlmp_brian.body import NaoBody
+    with NaoBody() as body:
+        mass = body.total_mass()
+    return (scenarios.phase_reset_force(mass), 0.5 * gait_period(spec), 6.0, 0.0)
+
+
+def phase_reset_comparison(sc, spec, config, settings, out, video=False, progress=None):
+    """Fig. 8: the same push held for a step, with and without phase resetting.
+
+    Writes ``recording_with_resetting.npz``, ``recording_without_resetting.npz``,
+    their plots in ``with_resetting/`` and ``without_resetting/``, ``fig8.png`` and
+    ``summary.json`` (the run with resetting, plus ``comparison`` and ``push_scaling``).
+    """
+    from mlmp_brian import walk_plots
+    from mlmp_brian.provenance import write_json
+
+    if not config.pushes:
+        config.pushes = [fig8_push(spec)]
+    runs, recs = {}, {}
+    for on in (True, False):
+        cfg = copy.deepcopy(config)
+        cfg.phase_resetting = on
+        label = "with_resetting" if on else "without_resetting"
+        facts, rec = simulate(spec, cfg, out, video=video and on, label=f"walk-{label}",
+                              record_name=f"recording_{label}.npz", progress=progress)
+        runs[label] = summary_of(sc, cfg, facts, config.seed, settings)
+        recs[label] = rec
+        plots(rec, facts, out / label, f"{sc.name} {label.replace('_', ' ')}")
+    summary = dict(runs["with_resetting"])
+    summary["comparison"] = {k: {f: v[f] for f in COMPARED} for k, v in runs.items()}
+    f, d, s, a = config.pushes[0]
+    summary["push_scaling"] = ("Fig. 8 used 10 N on a 22 kg biped held for a whole step; the "
+                               f"same force per kg on this {runs['with_resetting']['total_mass_kg']:.2f}"
+                               f" kg robot is {f:.2f} N, held {d:.3f} s (one step)")
+    walk_plots.phase_reset_comparison(recs, out / "fig8.png", config.pushes)
+    write_json(out / "summary.json", summary)
+    return summary
+
+
+def failed(summary):
+    """Whether a walk's summary (or one run of its Fig. 8 comparison) failed."""
+    runs = [summary] + list(summary.get("comparison", {}).values())
+    return any(r.get("status") == "failed" for r in runs)
+
+
+def run_walk(options, out_dir=None, progress=None):
+    """Run the walk of ``options`` into ``out_dir``; return the ``summary.json`` fields.
+
+    Parameters
+    ----------
+    options : WalkOptions
+        The scenario and what replaces its defaults.
+    out_dir : str or Path, optional
+        Output folder (created; default ``runs/walk-SCENARIO``).  It is checked
+        before the simulation starts.
+    progress : callable, optional
+        ``progress(total_ticks, label)`` returns an object with ``update(n)`` and
+        ``close()``; default a tqdm bar, quiet in batches and CI.
+
+    Raises
+    ------
+    InputError
+        Bad options or an output folder that cannot be written (before any simulation).
+    """
+    from mlmp_brian.provenance import output_folder
+    sc, spec, config, settings = prepare(options)
+    out = output_folder(out_dir or f"runs/walk-{sc.name}")
+    if sc.compare_phase_resetting:
+        return phase_reset_comparison(sc, spec, config, settings, out, options.video, progress)
+    return walk_once(sc, spec, config, settings, out, options.video, progress)
