@@ -14,105 +14,78 @@ import numpy as np
 from mlmp_brian.provenance import atomic_path
 
 
+#: the body readings recorded at every tick: Sensors field -> shape of one reading
+BODY_FIELDS = {"fsr": (2, 4), "contact": (2,), "torso_rpy": (3,), "gyro": (3,),
+               "accel": (3,), "com": (3,), "base_position": (3,)}
+
+
 class Recorder:
-    """Fixed-size per-tick recording of a :class:`~mlmp_brian.closed_loop.ClosedLoop`.
+    """Fixed-size per-tick recording of a closed-loop run.
 
     Parameters
     ----------
-    loop : ClosedLoop
-        The loop (for the sizes and names).
     duration : float
         Planned simulated time (s).
+    control_dt : float
+        Control tick (s), one row per tick.
+    n_body_joints, n_targets : int
+        Sizes of the body's joint vector (``q``, ``dq``) and of the targets.
+    network : dict
+        Name -> array of the network values recorded at every tick (e.g.
+        ``{"RG_V": V}``); only their sizes are used here, :meth:`record` takes
+        the values.
+    meta : dict
+        Name -> array stored once (joint and sensor names, the control tick).
     """
 
-    def __init__(self, loop, duration):
-        n = int(round(duration / loop.config.control_dt)) + 2
-        J = len(loop.spec.joints)
-        nb = len(loop.body.joint_names)
-        nt = len(loop.target_names)
-        ns = len(loop.cpg.sensors)
+    def __init__(self, duration, control_dt, n_body_joints, n_targets, network, meta):
+        n = int(round(duration / control_dt)) + 2
         f = np.float32
         self.n = 0
         self.capacity = n
-        self.data = {
-            "t": np.zeros(n, f),
-            "q": np.zeros((n, nb), f),
-            "dq": np.zeros((n, nb), f),
-            "target": np.zeros((n, nt), f),
-            "RG_V": np.zeros((n, 2 * J), f),
-            "RG_q": np.zeros((n, 2 * J), f),
-            "RG_i_drive": np.zeros((n, 2 * J), f),
-            "RG_sigma_f": np.zeros((n, 2 * J), f),
-            "RG_sigma_s": np.zeros((n, 2 * J), f),
-            "PF_alpha_MLR": np.zeros((n, 2 * J), f),
-            "PF_theta_MLR": np.zeros((n, 2 * J), f),
-            "JOINT_I_mn": np.zeros((n, J), f),
-            "SN_phi": np.zeros((n, ns), f),
-            "fsr": np.zeros((n, 2, 4), f),
-            "contact": np.zeros((n, 2), np.bool_),
-            "torso_rpy": np.zeros((n, 3), f),
-            "gyro": np.zeros((n, 3), f),
-            "accel": np.zeros((n, 3), f),
-            "com": np.zeros((n, 3), f),
-            "base_position": np.zeros((n, 3), f),
-        }
-        rg = loop.cpg.groups["RG"].variables
-        self._sigma_f = rg["sigma_f"].get_value()
-        self._sigma_s = rg["sigma_s"].get_value()
-        pf = loop.cpg.groups["PF"].variables
-        self._alpha_mlr = pf["alpha_MLR"].get_value()
-        self._theta_mlr = pf["theta_MLR"].get_value()
-        self.meta = {
-            "body_joint_names": np.array(loop.body.joint_names),
-            "target_names": np.array(loop.target_names),
-            "cpg_joint_names": np.array(loop.spec.joint_names),
-            "sensor_names": np.array([f"{loop.spec.joints[jj].name}:{s.name}"
-                                      for jj, s in loop.cpg.sensors]),
-            "control_dt": np.array(loop.config.control_dt),
-        }
+        self.control_dt = control_dt
+        self.data = {"t": np.zeros(n, f), "q": np.zeros((n, n_body_joints), f),
+                     "dq": np.zeros((n, n_body_joints), f),
+                     "target": np.zeros((n, n_targets), f)}
+        for key, values in network.items():
+            self.data[key] = np.zeros((n,) + np.shape(values), f)
+        for key, shape in BODY_FIELDS.items():
+            self.data[key] = np.zeros((n,) + shape, np.bool_ if key == "contact" else f)
+        self.meta = dict(meta)
         self._monitors = None
 
-    def monitors(self, loop):
-        """Brian2 monitors of the subexpressions (PF, MN, SN rho) on the control clock."""
+    def monitors(self, groups):
+        """Brian2 monitors of the subexpressions (PF, MN, SN rho) on the control clock.
+
+        ``groups``: population name -> Brian2 group (``CPG.groups``)."""
         from brian2 import StateMonitor, second
-        g = loop.cpg.groups
-        dt = loop.config.control_dt * second
+        dt = self.control_dt * second
         self._monitors = {
-            "PF": StateMonitor(g["PF"], "PF", record=True, dt=dt, name="rec_pf"),
-            "MN": StateMonitor(g["MN"], "MN", record=True, dt=dt, name="rec_mn"),
-            "SN_rho": StateMonitor(g["SN"], "rho", record=True, dt=dt, name="rec_sn"),
+            "PF": StateMonitor(groups["PF"], "PF", record=True, dt=dt, name="rec_pf"),
+            "MN": StateMonitor(groups["MN"], "MN", record=True, dt=dt, name="rec_mn"),
+            "SN_rho": StateMonitor(groups["SN"], "rho", record=True, dt=dt, name="rec_sn"),
         }
         return list(self._monitors.values())
 
-    def record(self, loop, s, targets):
-        """Store one tick (called from the coupling operation)."""
+    def record(self, sensors, targets, network):
+        """Store one tick: the body's ``sensors`` (time s, joint angles rad, ...),
+        the joint ``targets`` (rad) and the ``network`` arrays (name -> values, the
+        names given at construction)."""
         k = self.n
         if k >= self.capacity:
             return
         d = self.data
-        d["t"][k] = s.time
-        d["q"][k] = s.q
-        d["dq"][k] = s.dq
+        d["t"][k] = sensors.time
+        d["q"][k] = sensors.q
+        d["dq"][k] = sensors.dq
         d["target"][k] = targets
-        d["RG_V"][k] = loop.V
-        d["RG_q"][k] = loop.rg_q
-        d["RG_i_drive"][k] = loop.i_drive
-        d["RG_sigma_f"][k] = self._sigma_f
-        d["RG_sigma_s"][k] = self._sigma_s
-        d["PF_alpha_MLR"][k] = self._alpha_mlr
-        d["PF_theta_MLR"][k] = self._theta_mlr
-        d["JOINT_I_mn"][k] = loop.i_mn
-        d["SN_phi"][k] = loop.phi
-        d["fsr"][k] = s.fsr
-        d["contact"][k] = s.contact
-        d["torso_rpy"][k] = s.torso_rpy
-        d["gyro"][k] = s.gyro
-        d["accel"][k] = s.accel
-        d["com"][k] = s.com
-        d["base_position"][k] = s.base_position
+        for key, values in network.items():
+            d[key][k] = values
+        for key in BODY_FIELDS:
+            d[key][k] = getattr(sensors, key)
         self.n += 1
 
-    def finish(self, loop):
+    def finish(self):
         """Copy the monitors' samples (aligned to the recorded ticks)."""
         if self._monitors is None:
             return

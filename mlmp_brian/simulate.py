@@ -1,7 +1,8 @@
 """Open-loop simulation of a network or of one cell.
 
-Pulses of injected current drive the RG neurons through a ``TimedArray``
-(``i_drive = stimulus(t, stim_channel)``); the joint energy of eq. 14 is
+Pulses of injected current (one :class:`~mlmp_brian.loop.pulses.Pulses`
+schedule, the closed loop's mechanism too, rendered on the integration grid)
+drive the RG neurons through a ``TimedArray`` (``i_drive = stimulus(t, stim_channel)``); the joint energy of eq. 14 is
 accumulated on line in the JOINT layer so that large parameter maps need not
 record every trace.
 """
@@ -53,15 +54,17 @@ def stimulus_array(pulses, duration, dt, n_channels=2):
     depends on the pulses and not on the run's duration: runs of any length share
     one compiled code object.
     """
+    from mlmp_brian.loop.pulses import Pulses
     horizon = max((p.end for p in pulses), default=0.0)
     steps = int(math.ceil(horizon / dt)) + 2
-    values = np.zeros((steps, n_channels))
-    t = np.arange(steps) * dt
+    schedule = Pulses(n_channels)
     for p in pulses:
         if p.channel >= n_channels:
             raise InputError(f"pulse channel {p.channel} but only {n_channels} channels")
-        values[(t >= p.start - 1e-12) & (t < p.end - 1e-12), p.channel] += p.amplitude
-    return values
+        values = np.zeros(n_channels)
+        values[p.channel] = p.amplitude
+        schedule.add(p.start, p.end, values)
+    return schedule.render(np.arange(steps) * dt)
 
 
 def antiphase_pulses(start=0.1, end=0.2, amplitude=1.0):
