@@ -28,15 +28,16 @@ standing sole creep (about 8 mrad/s of yaw at 1 ms).
 
 Motors
 ------
-Each joint is PyBullet's position servo: per physics step it asks for the joint
-velocity ``(q_target - q) / tau`` with ``tau`` = :data:`SERVO_TIME_CONSTANT`
-(the position error of one 10 ms tick is removed within that tick, like NAO's
-100 Hz position loop), capped at the joint's published maximum velocity (which
-equals the leg motors' no-load speed of 8000 rpm divided by their gear ratio),
-and reached with a torque of at most the joint's published effort.  In
-PyBullet's terms ``positionGain = physics_dt / tau``, ``velocityGain = 1``,
-``force = effort``, ``maxVelocity = velocity``.  The two HipYawPitch joints are
-one motor on NAO: the right one always gets the left one's target.
+Each joint is a position servo with a 10 ms time constant, capped at the
+joint's published velocity and effort (:mod:`mlmp_brian.servos`).
+
+Parts
+-----
+:mod:`mlmp_brian.world` builds the ground and the robot, :mod:`mlmp_brian.servos`
+drives the joints, :mod:`mlmp_brian.sensors` and :mod:`mlmp_brian.geometry`
+turn contacts into sensor readings and polygons, :mod:`mlmp_brian.perturbations`
+schedules the pushes and balls.  These and :mod:`mlmp_brian.camera` are the only
+modules that import PyBullet.
 
 Determinism
 -----------
@@ -45,8 +46,6 @@ trajectories: each body has a fresh client, a fixed step, a fixed solver
 iteration count and deterministic overlapping pairs, and nothing random.
 """
 import math
-import warnings
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -55,107 +54,21 @@ import pybullet as p
 from mlmp_brian import nao_model
 from mlmp_brian.errors import InputError
 from mlmp_brian.geometry import convex_hull
+from mlmp_brian.perturbations import Perturbations
+from mlmp_brian.sensors import Sensors, fsr_distribution, fsr_reading, sole_load
+from mlmp_brian.servos import SERVO_TIME_CONSTANT, Servos, TargetClipped
+from mlmp_brian.validate import parse_number
+from mlmp_brian.world import (GRAVITY, SOLVER_ITERATIONS, WALKING_POSTURE, Robot, build_ground,
+                              check_slope, initial_posture, rotation)
 
-#: standard gravity (m/s^2)
-GRAVITY = 9.81
-#: servo time constant (s): the velocity demand is position error / tau
-SERVO_TIME_CONSTANT = 0.010
-#: solver iterations per physics step (fixed, for determinism and stiff contacts)
-SOLVER_ITERATIONS = 50
+# the names other modules import from here
+__all__ = ["NaoBody", "Sensors", "TargetClipped", "WALKING_POSTURE", "GRAVITY", "FALL_HEIGHT",
+           "FALL_TILT_DEG", "SERVO_TIME_CONSTANT", "SOLVER_ITERATIONS"]
+
 #: the robot has fallen if its torso origin is lower than this above the ground (m)
 FALL_HEIGHT = 0.15
 #: ... or if its torso is tilted more than this from the vertical (deg)
 FALL_TILT_DEG = 60.0
-#: the walking posture (rad), both legs; the arms hang beside the body
-WALKING_POSTURE = {
-    "LHipPitch": -0.4, "RHipPitch": -0.4,
-    "LKneePitch": 0.7, "RKneePitch": 0.7,
-    "LAnklePitch": -0.35, "RAnklePitch": -0.35,
-    "LShoulderPitch": 1.45, "RShoulderPitch": 1.45,
-    "LShoulderRoll": 0.15, "RShoulderRoll": -0.15,
-    "LElbowYaw": -1.2, "RElbowYaw": 1.2,
-    "LElbowRoll": -0.5, "RElbowRoll": 0.5,
-}
-_FEET = ("LFoot", "RFoot")
-
-
-class TargetClipped(UserWarning):
-    """A joint target or posture value lay outside the joint's limits and was clipped."""
-
-
-@dataclass
-class Sensors:
-    """What the body reports at one control tick (SI units, world frame unless said).
-
-    Attributes
-    ----------
-    time : float
-        Simulated time (s).
-    q, dq : ndarray
-        Joint angles (rad) and velocities (rad/s), in ``NaoBody.joint_names`` order.
-    fsr : ndarray, shape (2, 4)
-        Foot force sensors (N), left foot then right foot, each FrontLeft,
-        FrontRight, RearLeft, RearRight.
-    contact : ndarray of bool, shape (2,)
-        Whether the left / right sole touches the ground.
-    torso_rpy : ndarray, shape (3,)
-        Torso roll, pitch, yaw (rad).
-    gyro : ndarray, shape (3,)
-        Torso angular velocity in the torso frame (rad/s).
-    accel : ndarray, shape (3,)
-        Specific force in the torso frame (m/s^2): linear acceleration of the
-        torso minus gravity, averaged over the last control tick, so an upright
-        robot at rest reads about (0, 0, +9.81) like a real accelerometer.
-    com : ndarray, shape (3,)
-        Whole-body centre of mass (m).
-    com_projection : ndarray, shape (2,)
-        Vertical projection of the CoM on the ground plane, x and y (m).
-    support_polygon : ndarray, shape (k, 2)
-        Convex hull (counter-clockwise) of the ground contact points of the
-        soles in contact, x and y (m); empty when no foot touches.
-    base_position : ndarray, shape (3,)
-        Torso frame origin (m).
-    base_orientation : ndarray, shape (4,)
-        Torso orientation quaternion (x, y, z, w).
-    """
-
-    time: float
-    q: np.ndarray
-    dq: np.ndarray
-    fsr: np.ndarray
-    contact: np.ndarray
-    torso_rpy: np.ndarray
-    gyro: np.ndarray
-    accel: np.ndarray
-    com: np.ndarray
-    com_projection: np.ndarray
-    support_polygon: np.ndarray
-    base_position: np.ndarray
-    base_orientation: np.ndarray
-
-
-def _fsr_distribution(positions):
-    """Matrix (4, 3) mapping (total force, moment about y-axis, about x-axis) to 4 sensors.
-
-    The sole is a rigid plate resting on four sensors: the least-norm share
-    that reproduces the total force and its centre of pressure.
-    """
-    a = np.vstack([np.ones(4), np.asarray(positions, dtype=float).T])  # (3, 4)
-    return a.T @ np.linalg.inv(a @ a.T)
-
-
-def _rotation(quaternion):
-    return np.array(p.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
-
-
-@dataclass
-class _Push:
-    start_step: int
-    end_step: int
-    force_n: float
-    direction_deg: float
-    point: object
-    world_force: object = None
 
 
 class NaoBody:
@@ -203,13 +116,13 @@ class NaoBody:
     def __init__(self, slope_deg=0.0, friction=1.0, control_dt=0.01, physics_dt=0.001,
                  urdf=None, posture=None, allow_slip=False, sole_spin=0.0):
         self._client = None
-        self.sole_spin = self._check_number(sole_spin, "sole_spin")
+        self.sole_spin = parse_number(sole_spin, None, "sole_spin")
         if self.sole_spin < 0:
             raise InputError(f"sole_spin must be >= 0 m, got {sole_spin}", key="sole_spin")
-        self.slope_deg = self._check_number(slope_deg, "slope_deg")
-        self.friction = self._check_number(friction, "friction")
-        self.control_dt = self._check_number(control_dt, "control_dt")
-        self.physics_dt = self._check_number(physics_dt, "physics_dt")
+        self.slope_deg = parse_number(slope_deg, None, "slope_deg")
+        self.friction = parse_number(friction, None, "friction")
+        self.control_dt = parse_number(control_dt, None, "control_dt")
+        self.physics_dt = parse_number(physics_dt, None, "physics_dt")
         if self.friction <= 0:
             raise InputError(f"friction must be > 0, got {friction}", key="friction")
         if self.physics_dt <= 0 or self.control_dt <= 0:
@@ -219,7 +132,7 @@ class NaoBody:
             raise InputError(f"control_dt = {control_dt} s is not a whole multiple of "
                              f"physics_dt = {physics_dt} s", key="control_dt")
         self.steps_per_tick = int(n)
-        self._check_slope(allow_slip)
+        check_slope(self.slope_deg, self.friction, allow_slip)
 
         path = Path(urdf) if urdf is not None else nao_model.default_urdf_path()
         if not path.is_file():
@@ -229,7 +142,8 @@ class NaoBody:
         self._client = p.connect(p.DIRECT)
         self._kw = {"physicsClientId": self._client}
         try:
-            self._build_world()
+            self.ground_id, self.ground_normal = build_ground(
+                self._kw, self.slope_deg, self.friction, self.physics_dt)
             self._load_robot(path)
             self._place(posture)
         except BaseException:
@@ -237,153 +151,34 @@ class NaoBody:
             raise
 
     # ------------------------------------------------------------------ set-up
-    @staticmethod
-    def _check_number(value, key):
-        try:
-            out = float(value)
-        except (TypeError, ValueError):
-            raise InputError(f"expected a number, got {value!r}", key=key) from None
-        if not math.isfinite(out):
-            raise InputError(f"expected a finite number, got {value!r}", key=key)
-        return out
-
-    def _check_slope(self, allow_slip):
-        theta = math.radians(self.slope_deg)
-        if abs(self.slope_deg) >= 60.0:
-            raise InputError(f"slope of {self.slope_deg} deg: the model cannot stand on slopes of "
-                             "60 deg or more (its torso would count as fallen)", key="slope_deg")
-        limit = math.degrees(math.atan(self.friction))
-        if abs(self.slope_deg) > limit and not allow_slip:
-            raise InputError(
-                f"slope of {self.slope_deg} deg is steeper than the model can stand on with "
-                f"friction {self.friction}: the soles slide once tan(slope) > friction, i.e. "
-                f"beyond atan({self.friction}) = {limit:.1f} deg (raise the friction, or pass "
-                "allow_slip=True to simulate the slide)", key="slope_deg")
-        lower, upper = nao_model.joint_limits("LAnklePitch")[:2]
-        ankle = WALKING_POSTURE["LAnklePitch"] - theta
-        if not lower <= ankle <= upper:
-            raise InputError(
-                f"slope of {self.slope_deg} deg: keeping the soles flat in the walking posture "
-                f"needs AnklePitch {ankle:.3f} rad, outside its limits [{lower}, {upper}]",
-                key="slope_deg")
-
-    def _build_world(self):
-        kw = self._kw
-        p.setGravity(0, 0, -GRAVITY, **kw)
-        p.setPhysicsEngineParameter(fixedTimeStep=self.physics_dt,
-                                    numSolverIterations=SOLVER_ITERATIONS,
-                                    deterministicOverlappingPairs=1, **kw)
-        theta = math.radians(self.slope_deg)
-        # a positive slope rises along +x: the plane is turned by -theta about y
-        self._ground_orientation = p.getQuaternionFromEuler((0.0, -theta, 0.0))
-        self.ground_normal = np.array([-math.sin(theta), 0.0, math.cos(theta)])
-        shape = p.createCollisionShape(p.GEOM_PLANE, **kw)
-        visual = p.createVisualShape(p.GEOM_BOX, halfExtents=(10, 10, 0.001),
-                                     rgbaColor=(0.55, 0.6, 0.55, 1), **kw)
-        self.ground_id = p.createMultiBody(0, shape, visual, basePosition=(0, 0, 0),
-                                           baseOrientation=self._ground_orientation, **kw)
-        # Bullet combines spinning friction as s_a * mu_b + s_b * mu_a: with the
-        # ground's at 0, a sole's contact gets sole_spin * friction (see sole_spin)
-        p.changeDynamics(self.ground_id, -1, lateralFriction=self.friction,
-                         spinningFriction=0.0, rollingFriction=0.0, restitution=0.0, **kw)
-
     def _load_robot(self, path):
-        kw = self._kw
-        try:
-            self.robot_id = p.loadURDF(str(path), flags=p.URDF_USE_INERTIA_FROM_FILE, **kw)
-        except p.error as exc:
-            raise InputError(f"cannot load this robot model ({exc}); expected a valid URDF",
-                             source=path) from None
-        names, links = [], {}
-        for i in range(p.getNumJoints(self.robot_id, **kw)):
-            info = p.getJointInfo(self.robot_id, i, **kw)
-            links[info[12].decode()] = i
-            if info[2] == p.JOINT_REVOLUTE:
-                names.append((info[1].decode(), i, info[8], info[9], info[10], info[11]))
-        expected = nao_model.joint_names()
-        missing = [n for n in expected if n not in {x[0] for x in names}]
-        missing += [f for f in _FEET if f not in links]
-        if missing:
-            raise InputError(f"robot model lacks the NAO joints/links {missing}", source=path)
-        self.joint_names = tuple(x[0] for x in names)
-        self._joint_ids = [x[1] for x in names]
-        self._index = {n: k for k, n in enumerate(self.joint_names)}
-        self.lower = np.array([x[2] for x in names])
-        self.upper = np.array([x[3] for x in names])
-        self.effort = np.array([x[4] for x in names])
-        self.max_velocity = np.array([x[5] for x in names])
-        self._foot_links = [links[f] for f in _FEET]
-        self._all_links = list(range(p.getNumJoints(self.robot_id, **kw)))
-        self._masses = np.array([p.getDynamicsInfo(self.robot_id, i, **kw)[0]
-                                 for i in [-1] + self._all_links])
-        self._base_inertial = np.array(p.getDynamicsInfo(self.robot_id, -1, **kw)[3])
-        for i in [-1] + self._all_links:
-            p.changeDynamics(self.robot_id, i, lateralFriction=1.0, spinningFriction=0.0,
-                             rollingFriction=0.0, restitution=0.0, **kw)
-        for link in [links[f] for f in _FEET]:
-            # without friction anchors the four corner contacts of a standing sole
-            # creep (about 8 mrad/s of yaw); anchors keep the stick phase sticking
-            p.changeDynamics(self.robot_id, link, frictionAnchor=1,
-                             spinningFriction=self.sole_spin, **kw)
-        self._fsr_maps = [_fsr_distribution(nao_model.FSR_POSITIONS[s]) for s in "LR"]
-        self._hyp = (self._index["LHipYawPitch"], self._index["RHipYawPitch"])
-        self._position_gain = self.physics_dt / SERVO_TIME_CONSTANT
-        self._reported = set()
-        self._pushes = []
-        self._balls = []
+        self._robot = robot = Robot(self._kw, path, self.sole_spin)
+        self.robot_id = robot.id
+        self.joint_names = robot.joints.names
+        self._joint_ids = robot.joints.ids
+        self.lower, self.upper = robot.joints.lower, robot.joints.upper
+        self.effort, self.max_velocity = robot.joints.effort, robot.joints.velocity
+        self._foot_links = robot.foot_links
+        self._all_links = robot.all_links
+        self._masses = robot.masses
+        self._fsr_maps = [fsr_distribution(nao_model.FSR_POSITIONS[s]) for s in "LR"]
+        self._servos = Servos(self._kw, robot, self.physics_dt)
+        self._disturbances = Perturbations(self.physics_dt)
         self.ball_ids = []
         self._step_count = 0
         self._accel_world = np.zeros(3)
 
     def _place(self, posture):
-        kw = self._kw
-        theta = math.radians(self.slope_deg)
-        if posture is None:
-            posture = dict(WALKING_POSTURE)
-            for side in "LR":
-                posture[side + "AnklePitch"] = WALKING_POSTURE[side + "AnklePitch"] - theta
-        elif not isinstance(posture, dict):
-            raise InputError("posture must be a dict joint name -> angle (rad)", key="posture")
-        targets = np.zeros(len(self.joint_names))
-        self._targets = targets
-        self.set_targets(posture)
-        q0 = self._targets
-        # lean the torso so that the (left) sole is parallel to the ground
-        pitch_sum = sum(q0[self._index["L" + j]] for j in ("HipPitch", "KneePitch", "AnklePitch"))
-        lean = -theta - pitch_sum
-        orientation = p.getQuaternionFromEuler((0.0, lean, 0.0))
-        for k, jid in enumerate(self._joint_ids):
-            p.resetJointState(self.robot_id, jid, q0[k], 0.0, **kw)
-        self._reset_torso((0.0, 0.0, 0.0), orientation)
-        # move the robot so that the soles' centres rest on the ground at the origin
-        soles = []
-        for foot, side in enumerate((1.0, -1.0)):
-            pos, rot = self._foot_pose(foot)
-            local = np.array([nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y,
-                              -nao_model.FOOT_HEIGHT])
-            soles.append(pos + rot @ local)
-        mid = 0.5 * (soles[0] + soles[1])
-        drop = min(float(self.ground_normal @ s) for s in soles) - float(self.ground_normal @ mid)
-        # mid projected on the plane goes to the origin, then the lower sole touches it
-        shift = -(mid - (self.ground_normal @ mid) * self.ground_normal) \
-            - (self.ground_normal @ mid + drop) * self.ground_normal
-        self._reset_torso(tuple(shift), orientation)
+        self.set_targets(initial_posture(posture, self.slope_deg))
+        self._robot.place(self._servos.targets, self.slope_deg, self.ground_normal)
         self._v_prev = np.zeros(3)
-        self._apply_motors(range(len(self.joint_names)))
-
-    def _reset_torso(self, position, orientation):
-        """Put the torso *frame* (not its centre of mass) at ``position``."""
-        com = np.asarray(position) + _rotation(orientation) @ self._base_inertial
-        p.resetBasePositionAndOrientation(self.robot_id, com.tolist(), orientation, **self._kw)
+        self._servos.live = True
+        self._servos.apply(range(len(self.joint_names)))
 
     # ---------------------------------------------------------------- commands
     def index(self, name):
         """Position of joint ``name`` in :attr:`joint_names` (InputError if unknown)."""
-        try:
-            return self._index[name]
-        except (KeyError, TypeError):
-            raise InputError(f"unknown joint {name!r}; NAO joints are "
-                             f"{', '.join(self.joint_names)}", key="joint") from None
+        return self._servos.index(name)
 
     def set_targets(self, targets):
         """Set joint position targets (rad).
@@ -398,57 +193,12 @@ class NaoBody:
             follows the left one (one motor on NAO); if only the right one is
             given, the left one follows it.
         """
-        if isinstance(targets, dict):
-            names, values = list(targets.keys()), list(targets.values())
-        else:
-            try:
-                names, values = targets
-            except (TypeError, ValueError):
-                raise InputError("targets must be a dict or a pair (names, values)",
-                                 key="targets") from None
-            names = list(names)
-        values = np.asarray(values, dtype=float).reshape(-1)
-        if len(names) != len(values):
-            raise InputError(f"{len(names)} joint names but {len(values)} values", key="targets")
-        if not np.all(np.isfinite(values)):
-            raise InputError("joint targets must be finite numbers", key="targets")
-        idx = np.array([self.index(n) for n in names], dtype=int)
-        clipped = np.clip(values, self.lower[idx], self.upper[idx])
-        for k in np.flatnonzero(clipped != values):
-            name = names[k]
-            if name not in self._reported:
-                self._reported.add(name)
-                warnings.warn(f"target {values[k]:.4f} rad of {name} is outside its limits "
-                              f"[{self.lower[idx[k]]}, {self.upper[idx[k]]}]; clipped "
-                              "(reported once per joint)", TargetClipped, stacklevel=2)
-        changed = set(idx.tolist())
-        self._targets[idx] = clipped
-        left, right = self._hyp
-        if left in changed or right in changed:
-            source = left if left in changed else right
-            if left in changed and right in changed and "HipYawPitch" not in self._reported \
-                    and self._targets[left] != clipped[list(idx).index(right)]:
-                self._reported.add("HipYawPitch")
-                warnings.warn("LHipYawPitch and RHipYawPitch are one motor: the right one "
-                              "follows the left one", TargetClipped, stacklevel=2)
-            self._targets[left] = self._targets[right] = self._targets[source]
-            changed |= {left, right}
-        if hasattr(self, "_v_prev"):  # after placement: send to the motors now
-            self._apply_motors(sorted(changed))
-
-    def _apply_motors(self, indices):
-        kw = self._kw
-        for k in indices:
-            p.setJointMotorControl2(self.robot_id, self._joint_ids[k], p.POSITION_CONTROL,
-                                    targetPosition=float(self._targets[k]), targetVelocity=0.0,
-                                    positionGain=self._position_gain, velocityGain=1.0,
-                                    force=float(self.effort[k]),
-                                    maxVelocity=float(self.max_velocity[k]), **kw)
+        self._servos.set_targets(targets, stacklevel=3)
 
     @property
     def targets(self):
         """Current joint position targets (rad), in :attr:`joint_names` order (a copy)."""
-        return self._targets.copy()
+        return self._servos.targets.copy()
 
     def add_push(self, force_n, duration_s, start_s, direction_deg=0.0, point=None):
         """Push the torso with a constant force, re-applied on every physics step.
@@ -469,20 +219,8 @@ class NaoBody:
             Point of application in the torso frame (m); default the torso's
             centre of mass.
         """
-        force_n = self._check_number(force_n, "force_n")
-        duration_s = self._check_number(duration_s, "duration_s")
-        start_s = self._check_number(start_s, "start_s")
-        direction_deg = self._check_number(direction_deg, "direction_deg")
-        if force_n < 0 or duration_s <= 0:
-            raise InputError("a push needs force >= 0 N and duration > 0 s", key="push")
-        start = round(start_s / self.physics_dt)
-        if start < self._step_count:
-            raise InputError(f"push start {start_s} s is before the current time "
-                             f"{self.time:.3f} s", key="push")
-        if point is not None:
-            point = np.asarray(point, dtype=float).reshape(3)
-        n = max(1, round(duration_s / self.physics_dt))
-        self._pushes.append(_Push(start, start + n, force_n, direction_deg, point))
+        self._disturbances.add_push(force_n, duration_s, start_s, direction_deg, point,
+                                    self._step_count)
 
     def throw_ball(self, mass_kg, speed_mps, at_s, direction_deg=0.0, height=None,
                    radius_m=0.05, distance_m=0.4):
@@ -509,18 +247,8 @@ class NaoBody:
         radius_m, distance_m : float
             Ball radius and release distance from the aimed point (m).
         """
-        values = [self._check_number(v, k) for v, k in ((mass_kg, "mass_kg"),
-                  (speed_mps, "speed_mps"), (at_s, "at_s"), (direction_deg, "direction_deg"),
-                  (radius_m, "radius_m"), (distance_m, "distance_m"))]
-        if min(values[0], values[1], values[4], values[5]) <= 0:
-            raise InputError("a ball needs mass, speed, radius and distance > 0", key="ball")
-        if height is not None:
-            height = self._check_number(height, "height")
-        step = round(values[2] / self.physics_dt)
-        if step < self._step_count:
-            raise InputError(f"ball time {at_s} s is before the current time {self.time:.3f} s",
-                             key="ball")
-        self._balls.append((step, values[0], values[1], values[3], height, values[4], values[5]))
+        self._disturbances.add_ball(mass_kg, speed_mps, at_s, direction_deg, height, radius_m,
+                                    distance_m, self._step_count)
 
     # ------------------------------------------------------------------- time
     @property
@@ -530,11 +258,11 @@ class NaoBody:
 
     def step(self):
         """Advance one control tick (``steps_per_tick`` physics steps)."""
-        kw = self._kw
+        kw, disturbances = self._kw, self._disturbances
         for _ in range(self.steps_per_tick):
-            if self._balls:
+            if disturbances.balls:
                 self._release_balls()
-            if self._pushes:
+            if disturbances.pushes:
                 self._apply_pushes()
             p.stepSimulation(**kw)
             self._step_count += 1
@@ -548,54 +276,33 @@ class NaoBody:
 
     def _apply_pushes(self):
         kw = self._kw
-        active = []
-        for push in self._pushes:
-            if self._step_count >= push.end_step:
-                continue
-            active.append(push)
-            if self._step_count < push.start_step:
-                continue
-            if push.world_force is None:  # the pusher keeps its direction once it started
-                a = self._heading() + math.radians(push.direction_deg)
-                push.world_force = [push.force_n * math.cos(a), push.force_n * math.sin(a), 0.0]
+        for push in self._disturbances.active_pushes(self._step_count):
+            force = push.force(self._heading() if push.world_force is None else None)
             com, orientation = p.getBasePositionAndOrientation(self.robot_id, **kw)
             if push.point is None:
                 where = com
             else:
-                where = self._torso_frame(com, orientation)[0] + \
-                    _rotation(orientation) @ push.point
-            p.applyExternalForce(self.robot_id, -1, push.world_force, list(where),
-                                 p.WORLD_FRAME, **kw)
-        self._pushes = active
+                where = self._robot.torso_frame(com, orientation)[0] + \
+                    rotation(orientation) @ push.point
+            p.applyExternalForce(self.robot_id, -1, force, list(where), p.WORLD_FRAME, **kw)
 
     def _release_balls(self):
         kw = self._kw
-        due = [b for b in self._balls if b[0] <= self._step_count]
-        self._balls = [b for b in self._balls if b[0] > self._step_count]
-        for _, mass, speed, direction, height, radius, distance in due:
+        for ball in self._disturbances.due_balls(self._step_count):
             com = np.array(p.getBasePositionAndOrientation(self.robot_id, **kw)[0])
             target = com.copy()
-            if height is not None:
-                target[2] = self._ground_height(target[0]) + height
-            a = self._heading() + math.radians(direction)
-            d = np.array([math.cos(a), math.sin(a), 0.0])
-            flight = distance / speed
-            start = target - distance * d
-            velocity = speed * d + np.array([0.0, 0.0, 0.5 * GRAVITY * flight])
-            shape = p.createCollisionShape(p.GEOM_SPHERE, radius=radius, **kw)
-            visual = p.createVisualShape(p.GEOM_SPHERE, radius=radius,
+            if ball.height is not None:
+                target[2] = self._ground_height(target[0]) + ball.height
+            start, velocity = ball.launch(target, self._heading(), GRAVITY)
+            shape = p.createCollisionShape(p.GEOM_SPHERE, radius=ball.radius_m, **kw)
+            visual = p.createVisualShape(p.GEOM_SPHERE, radius=ball.radius_m,
                                          rgbaColor=(0.9, 0.2, 0.1, 1), **kw)
-            ball = p.createMultiBody(mass, shape, visual, basePosition=start.tolist(), **kw)
-            p.resetBaseVelocity(ball, velocity.tolist(), (0, 0, 0), **kw)
-            self.ball_ids.append(ball)
+            ball_id = p.createMultiBody(ball.mass_kg, shape, visual,
+                                        basePosition=start.tolist(), **kw)
+            p.resetBaseVelocity(ball_id, velocity.tolist(), (0, 0, 0), **kw)
+            self.ball_ids.append(ball_id)
 
     # ---------------------------------------------------------------- sensors
-    def _foot_pose(self, foot):
-        """Position (m) and rotation matrix of foot ``foot``'s link frame (0 left, 1 right)."""
-        state = p.getLinkState(self.robot_id, self._foot_links[foot],
-                               computeForwardKinematics=1, **self._kw)
-        return np.array(state[4]), _rotation(state[5])
-
     def foot_polygon(self, foot):
         """The outline of one sole projected on the ground, now.
 
@@ -619,7 +326,7 @@ class NaoBody:
         """
         if foot not in (0, 1):
             raise InputError(f"foot must be 0 (left) or 1 (right), got {foot!r}", key="foot")
-        pos, rot = self._foot_pose(foot)
+        pos, rot = self._robot.foot_pose(foot)
         side = 1.0 if foot == 0 else -1.0
         hl, hw = nao_model.SOLE_LENGTH / 2, nao_model.SOLE_WIDTH / 2
         cx, cy = nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y
@@ -627,10 +334,6 @@ class NaoBody:
                             [cx - hl, cy + hw]])
         local = np.column_stack([corners, np.full(4, -nao_model.FOOT_HEIGHT)])
         return (pos + local @ rot.T)[:, :2]
-
-    def _torso_frame(self, com, orientation):
-        rot = _rotation(orientation)
-        return np.asarray(com) - rot @ self._base_inertial, rot
 
     def _ground_height(self, x):
         return x * math.tan(math.radians(self.slope_deg))
@@ -647,30 +350,21 @@ class NaoBody:
         q = np.array([s[0] for s in states])
         dq = np.array([s[1] for s in states])
         base_com, orientation = p.getBasePositionAndOrientation(robot, **kw)
-        torso, rot = self._torso_frame(base_com, orientation)
+        torso, rot = self._robot.torso_frame(base_com, orientation)
         omega = np.array(p.getBaseVelocity(robot, **kw)[1])
         links = p.getLinkStates(robot, self._all_links, computeForwardKinematics=1, **kw)
-        com = self._com_from(base_com, links)
+        com = self._robot.com_from(base_com, links)
         fsr = np.zeros((2, 4))
         contact = np.zeros(2, dtype=bool)
         ground_points = []
         for k, link in enumerate(self._foot_links):
             state = links[link]
-            foot_pos, foot_rot = np.array(state[4]), _rotation(state[5])
-            points = p.getContactPoints(robot, self.ground_id, link, -1, **kw)
-            total = np.zeros(3)
-            for c in points:
-                force = c[9]
-                if force <= 0.0:
-                    continue
-                local = foot_rot.T @ (np.array(c[5]) - foot_pos)
-                total += force * np.array([1.0, local[0], local[1]])
-                ground_points.append(c[6][:2])
+            total, points = sole_load(p.getContactPoints(robot, self.ground_id, link, -1, **kw),
+                                      np.array(state[4]), rotation(state[5]))
+            ground_points += points
             if total[0] > 0.0:
                 contact[k] = True
-                share = self._fsr_maps[k] @ total
-                share = np.maximum(share, 0.0)
-                fsr[k] = share * (total[0] / share.sum())
+                fsr[k] = fsr_reading(self._fsr_maps[k], total)
         gravity = np.array([0.0, 0.0, -GRAVITY])
         return Sensors(
             time=self.time, q=q, dq=dq, fsr=fsr, contact=contact,
@@ -681,16 +375,12 @@ class NaoBody:
             support_polygon=convex_hull(ground_points) if ground_points else np.zeros((0, 2)),
             base_position=torso, base_orientation=np.array(orientation))
 
-    def _com_from(self, base_com, links):
-        positions = np.vstack([base_com] + [s[0] for s in links])
-        return self._masses @ positions / self._masses.sum()
-
     def com(self):
         """Whole-body centre of mass (m), world frame, robot only (no balls)."""
         kw = self._kw
         base_com = p.getBasePositionAndOrientation(self.robot_id, **kw)[0]
         links = p.getLinkStates(self.robot_id, self._all_links, computeForwardKinematics=1, **kw)
-        return self._com_from(base_com, links)
+        return self._robot.com_from(base_com, links)
 
     def total_mass(self):
         """Mass of the robot (kg), from the loaded model."""
@@ -707,13 +397,13 @@ class NaoBody:
     def torso_height(self):
         """Height (m) of the torso frame origin above the ground, along the ground normal."""
         com, orientation = p.getBasePositionAndOrientation(self.robot_id, **self._kw)
-        torso, _ = self._torso_frame(com, orientation)
+        torso, _ = self._robot.torso_frame(com, orientation)
         return float(self.ground_normal @ torso)
 
     def torso_tilt_deg(self):
         """Angle (deg) between the torso's z axis and the vertical."""
         orientation = p.getBasePositionAndOrientation(self.robot_id, **self._kw)[1]
-        return math.degrees(math.acos(max(-1.0, min(1.0, _rotation(orientation)[2, 2]))))
+        return math.degrees(math.acos(max(-1.0, min(1.0, rotation(orientation)[2, 2]))))
 
     def fell(self):
         """True if the torso is lower than :data:`FALL_HEIGHT` or tilted over :data:`FALL_TILT_DEG`."""

@@ -8,7 +8,8 @@ import pybullet as p
 import pytest
 
 from mlmp_brian import nao_model
-from mlmp_brian.body import NaoBody, TargetClipped, WALKING_POSTURE, convex_hull
+from mlmp_brian.body import NaoBody, TargetClipped, WALKING_POSTURE
+from mlmp_brian.geometry import convex_hull
 from mlmp_brian.errors import InputError
 
 
