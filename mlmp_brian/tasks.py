@@ -1,10 +1,12 @@
 """The kinds of run a sweep can repeat: ``cell``, ``network`` and ``walk``.
 
 Each kind knows which fixed settings its ``[base]`` table takes, which swept
-parameter names it accepts (checked before any run), which summary fields it
-produces, and how to run once into a folder.  A run writes ``summary.json``
-(the task's own summary) and its recording into that folder; the sweep driver
-(:mod:`mlmp_brian.sweep`) adds the record of status, parameters and metrics.
+parameter names it accepts (checked before any run, with the validators of
+:mod:`mlmp_brian.validate`), which summary fields it produces, and how to run
+once into a folder, in this process (library calls, never our own command
+line).  A run writes ``summary.json`` (the task's own summary) and its
+recording into that folder; the sweep (:mod:`mlmp_brian.sweep_run`) adds the
+record of status, parameters and metrics.
 
 ``python -m mlmp_brian.tasks RUN.json`` runs one task in a fresh process (the
 sweep's process isolation): the file holds ``task``, ``base``, ``params``,
@@ -14,38 +16,25 @@ as the last line of stderr otherwise.
 import json
 import math
 import os
-import subprocess
 import sys
+import time
 from pathlib import Path
 
 from mlmp_brian.errors import InputError, SimulationFailed
+from mlmp_brian.validate import check_keys, flag, number, table
 
 
 def _number(value, source, key, positive=True):
-    if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
-        raise InputError(f"expected a number, got {value!r}", source, key)
-    if positive and value <= 0:
-        raise InputError(f"expected a positive number, got {value!r}", source, key)
-    return float(value)
-
-
-def _unknown(table, allowed, source, where):
-    bad = sorted(set(table) - set(allowed))
-    if bad:
-        raise InputError(f"unknown key {bad[0]!r}; expected one of {', '.join(sorted(allowed))}",
-                         source, f"{where}{bad[0]}")
+    return number(value, source, key, positive=positive)
 
 
 def _check_override(network, key, value, source):
     """``--set KEY=VALUE`` on ``network``; an error names the sweep file and ``vary.KEY``."""
+    from mlmp_brian.closed_loop import expand_key
     from mlmp_brian.network import load_network
     spec = load_network(network)   # a problem of the network file itself names that file
-    keys = [key]
     try:   # the walk's --set also takes keys that name several joints at once
-        from mlmp_brian.closed_loop import expand_key
         keys = expand_key(spec, key)
-    except ImportError:
-        pass
     except InputError as exc:
         raise InputError(exc.message, source, f"vary.{key}") from None
     try:
@@ -77,16 +66,14 @@ class CellTask:
     def check_base(self, base, source):
         from mlmp_brian.models import load_model
         from mlmp_brian.single_cell import cell_parameters
-        _unknown(base, self.base_keys, source, "base.")
+        check_keys(base, self.base_keys, source, "base")
         _number(base.get("duration", 30.0), source, "base.duration")
         _number(base.get("dt", 0.001), source, "base.dt")
         if base.get("method", "rk4") not in ("rk4", "euler", "rk2", "heun"):
             raise InputError("expected rk4, euler, rk2 or heun", source, "base.method")
         _pulses(base.get("pulses", ["1.0:1.08:1.0"]), source, "base.pulses")
         model = load_model(base.get("model", "rowat_selverston"))
-        params = base.get("params", {})
-        if not isinstance(params, dict):
-            raise InputError("expected a table of model parameters", source, "base.params")
+        params = table(base.get("params", {}), source, "base.params", "{ tau_m = 0.1 }")
         cell_parameters(model, params, source=source)
         return model
 
@@ -104,7 +91,9 @@ class CellTask:
         state = list(model.state) or [model.output]
         return {"period_s", "amplitude", "duration_s"} | {f"final_{v}" for v in state}
 
-    def run(self, base, params, seed, run_dir):
+    def run(self, base, params, seed, run_dir, timeout_s=None):
+        """One cell run into ``run_dir`` (``timeout_s``: only a child process can be
+        stopped, see the sweep's ``isolation``)."""
         from brian2 import seed as brian_seed
         from mlmp_brian.single_cell import simulate_cell, summarize, write_trace
         brian_seed(seed)
@@ -126,16 +115,14 @@ class NetworkTask:
 
     def check_base(self, base, source):
         from mlmp_brian.network import load_network
-        _unknown(base, self.base_keys, source, "base.")
+        check_keys(base, self.base_keys, source, "base")
         _number(base.get("duration", 20.0), source, "base.duration")
         _number(base.get("record_dt", 0.01), source, "base.record_dt")
         if "pulses" in base:
             _pulses(base["pulses"], source, "base.pulses")
         else:
             _number(base.get("antiphase", 1.0), source, "base.antiphase", positive=False)
-        fixed = base.get("set", {})
-        if not isinstance(fixed, dict):
-            raise InputError("expected a table of --set KEY = VALUE", source, "base.set")
+        fixed = table(base.get("set", {}), source, "base.set", "{ 'RG.sigma_s' = 4.6 }")
         return load_network(base.get("network", "one_joint"), overrides=fixed or None)
 
     def check_params(self, base, values, source):
@@ -152,7 +139,8 @@ class NetworkTask:
             out |= {f"energy.{j}", f"period_s.{j}", f"amplitude.{j}"}
         return out
 
-    def run(self, base, params, seed, run_dir):
+    def run(self, base, params, seed, run_dir, timeout_s=None):
+        """One open-loop network run into ``run_dir`` (``timeout_s`` as for the cell)."""
         import numpy as np
         from brian2 import seed as brian_seed
         from mlmp_brian.network import build, load_network
@@ -181,160 +169,160 @@ class NetworkTask:
         return summary
 
 
+class _Deadline:
+    """A progress object that stops a walk after ``timeout_s`` of wall time.
+
+    The loop calls ``update`` every few ticks; raising there ends the run the same
+    way an invalid state does (recorded as failed, recording kept).
+    """
+
+    def __init__(self, timeout_s):
+        self.timeout_s = timeout_s
+        self.end = time.monotonic() + timeout_s if timeout_s else None
+
+    def __call__(self, total, label):
+        return self
+
+    def update(self, n=1):
+        if self.end is not None and time.monotonic() > self.end:
+            raise TimeoutError(f"timeout after {self.timeout_s} s")
+
+    def close(self):
+        pass
+
+
 class WalkTask:
-    """A closed-loop walk of NAO (``mlmp walk``), always in its own process.
+    """A closed-loop walk of NAO (:func:`mlmp_brian.experiments.walk.run_walk`).
 
     Swept names are ``--set`` keys of the scenario's network (or of the base's
     ``network``, a file or shipped name that replaces the scenario's), the walk options
-    ``scenario`` and ``slope`` (degrees), and one push given as ``push.force``
-    (N), ``push.duration`` (s), ``push.time`` (s) and ``push.direction`` (deg,
-    0 from behind).  The walk runs through the ``mlmp walk`` command in a
-    subprocess so that a PyBullet crash costs one run, never the worker.
+    ``scenario`` and ``slope`` (degrees), the switches ``reflex``,
+    ``phase_resetting`` and ``slope_modulation``, and one push given as
+    ``push.force`` (N), ``push.duration`` (s), ``push.time`` (s) and
+    ``push.direction`` (deg, 0 from behind).  The walk runs in the process that
+    calls :meth:`run` (the Dask worker, or with ``isolation = "process"`` a child
+    of its own); ``timeout_s`` stops it between control ticks.
     """
 
     name = "walk"
     base_keys = {"scenario", "network", "duration", "set", "push", "slope", "reflex",
                  "phase_resetting", "slope_modulation"}
-    #: switches of the loop: name -> (flag when true, flag when false) of ``mlmp walk``
-    switches = {"reflex": ("--reflex", "--no-reflex"),
-                "phase_resetting": ("--phase-resetting", "--no-phase-resetting"),
-                "slope_modulation": ("--slope-modulation", "--no-slope-modulation")}
+    #: the loop's switches (the WalkOptions fields of the same names)
+    switches = ("reflex", "phase_resetting", "slope_modulation")
     option_keys = {"scenario", "slope", "duration", "push.force", "push.duration",
                    "push.time", "push.direction"} | set(switches)
-    isolation = "process"
-    #: the task starts its own child process: a sweep need not wrap it in another one
-    own_process = True
-
-    def _network_for(self, scenario):
-        """The network file a scenario runs, when the scenario module says so."""
-        try:
-            from mlmp_brian import scenarios
-        except ImportError:
-            return None
-        for attr in ("load_scenario", "get_scenario", "scenario"):
-            fn = getattr(scenarios, attr, None)
-            if callable(fn):
-                try:
-                    sc = fn(scenario)
-                except InputError:
-                    raise
-                except Exception:
-                    return None
-                net = getattr(sc, "network", None)
-                if net is None and isinstance(sc, dict):
-                    net = sc.get("network")
-                return getattr(net, "path", net)
-        return None
+    isolation = "worker"
 
     def check_base(self, base, source):
-        _unknown(base, self.base_keys, source, "base.")
+        from mlmp_brian.commands.stand import parse_push
+        check_keys(base, self.base_keys, source, "base")
         if not isinstance(base.get("scenario"), str):
             raise InputError("a walk sweep names its scenario: scenario = 'NAME'", source,
                              "base.scenario")
         if "network" in base and not isinstance(base["network"], str):
             raise InputError("expected a network file or shipped name", source, "base.network")
         if "duration" in base:
-            _number(base["duration"], source, "base.duration")
-        _number(base.get("slope", 0.0), source, "base.slope", positive=False)
+            number(base["duration"], source, "base.duration", positive=True)
+        number(base.get("slope", 0.0), source, "base.slope")
         for key in self.switches:
-            if key in base and not isinstance(base[key], bool):
-                raise InputError("expected true or false", source, f"base.{key}")
-        fixed = base.get("set", {})
-        if not isinstance(fixed, dict):
-            raise InputError("expected a table of --set KEY = VALUE", source, "base.set")
+            if key in base:
+                flag(base[key], source, f"base.{key}")
+        table(base.get("set", {}), source, "base.set", "{ 'RG.sigma_s' = 4.6 }")
         push = base.get("push", [])
         if not isinstance(push, list):
             raise InputError("expected a list of 'N:DURATION:TIME[:DIR]' strings", source,
                              "base.push")
-        from mlmp_brian.commands.stand import parse_push
         for n, p in enumerate(push):
             try:
                 parse_push(str(p))
             except InputError as exc:
                 raise InputError(exc.message, source, f"base.push[{n}]") from None
 
+    def _networks(self, base, values, source):
+        """The network files the runs use: the base's, else each swept scenario's."""
+        from mlmp_brian.network import load_network
+        from mlmp_brian.resources import find_network
+        from mlmp_brian.scenarios import get_scenario
+        if "network" not in base:
+            named = [("base.scenario", base["scenario"])] + [
+                ("vary.scenario", str(v)) for v in values.get("scenario", [])]
+            networks = set()
+            for key, name in named:
+                try:
+                    networks.add(get_scenario(name).network)
+                except InputError as exc:
+                    raise InputError(exc.message, source, key) from None
+            return networks
+        net = find_network(base["network"])
+        if not net.is_file():
+            raise InputError(f"no network file {base['network']!r} (expected a file or "
+                             "the name of a shipped network)", source, "base.network")
+        load_network(net)       # a malformed file fails here, naming that file
+        return {str(net)}
+
+    def _check_option(self, key, vals, source):
+        for v in vals:
+            if key in self.switches:
+                flag(v, source, f"vary.{key}")
+            elif key != "scenario":   # scenarios are checked with their networks
+                number(v, source, f"vary.{key}", positive=key in ("duration", "push.duration"))
+
     def check_params(self, base, values, source):
+        """Check the base and every swept value (``values``: name -> list of values)."""
         self.check_base(base, source)
-        scenarios = [base["scenario"]] + [str(v) for v in values.get("scenario", [])]
-        if "network" in base:
-            from mlmp_brian.resources import find_network
-            net = find_network(base["network"])
-            if not net.is_file():
-                raise InputError(f"no network file {base['network']!r} (expected a file or "
-                                 "the name of a shipped network)", source, "base.network")
-            from mlmp_brian.network import load_network
-            load_network(net)       # a malformed file fails here, naming that file
-            networks = {str(net)}
-        else:
-            networks = {self._network_for(s) for s in scenarios}
-        pushed = [k for k in values if k.startswith("push.")]
+        networks = self._networks(base, values, source)
         for key, vals in values.items():
             if key in self.option_keys:
-                if key in self.switches:
-                    for v in vals:
-                        if not isinstance(v, bool):
-                            raise InputError(f"expected true or false, got {v!r}", source,
-                                             f"vary.{key}")
-                elif key != "scenario":
-                    for v in vals:
-                        _number(v, source, f"vary.{key}", positive=key in ("duration",
-                                                                            "push.duration"))
+                self._check_option(key, vals, source)
                 continue
             if "." not in key:
                 raise InputError(f"unknown walk parameter {key!r}; expected a --set key "
                                  "(POP.param, JOINT.POP.param, JOINT.M) or one of "
                                  f"{', '.join(sorted(self.option_keys))}", source, key)
             for net in networks:
-                if net is None:
-                    continue
                 for v in vals:
                     _check_override(net, key, v, source)
+        pushed = [k for k in values if k.startswith("push.")]
         if pushed and "push.force" not in values:
             raise InputError("a swept push needs push.force", source, pushed[0])
 
     def metric_names(self, base):
         return None  # the walk summary's fields are checked when the runs come back
 
-    def command(self, base, params, seed, run_dir):
-        """The ``mlmp walk`` command line of one run."""
-        cmd = [sys.executable, "-m", "mlmp_brian", "walk",
-               "--scenario", str(params.get("scenario", base["scenario"])),
-               "--seed", str(int(seed)), "--out", str(run_dir)]
-        if "network" in base:
-            cmd += ["--network", str(base["network"])]
-        if "duration" in params or "duration" in base:
-            cmd += ["--duration", str(params.get("duration", base.get("duration")))]
-        slope = params.get("slope", base.get("slope"))
-        if slope is not None:
-            cmd += ["--slope", str(slope)]
-        for key, value in dict(base.get("set", {}), **{k: v for k, v in params.items()
-                                                         if k not in self.option_keys}).items():
-            cmd += ["--set", f"{key}={value}"]
-        for key, (on, off) in self.switches.items():
-            value = params.get(key, base.get(key))
-            if value is not None:
-                cmd.append(on if value else off)
-        for p in base.get("push", []):
-            cmd += ["--push", str(p)]
+    def options(self, base, params, seed):
+        """The :class:`~mlmp_brian.experiments.walk.WalkOptions` of one run."""
+        from mlmp_brian.experiments.walk import WalkOptions
+        sets = dict(base.get("set", {}), **{k: v for k, v in params.items()
+                                            if k not in self.option_keys})
+        pushes = [str(p) for p in base.get("push", [])]
         if "push.force" in params:
             push = [params["push.force"], params.get("push.duration", 0.1),
                     params.get("push.time", 3.0), params.get("push.direction", 0.0)]
-            cmd += ["--push", ":".join(str(float(x)) for x in push)]
-        return cmd
+            pushes.append(":".join(str(float(x)) for x in push))
+        duration = params.get("duration", base.get("duration"))
+        slope = params.get("slope", base.get("slope"))
+        return WalkOptions(
+            scenario=str(params.get("scenario", base["scenario"])), network=base.get("network"),
+            duration=None if duration is None else float(duration),
+            slope=None if slope is None else float(slope),
+            pushes=pushes or None, seed=int(seed), settings=list(sets.items()),
+            **{k: params.get(k, base.get(k)) for k in self.switches})
 
-    def run(self, base, params, seed, run_dir, env=None, timeout=None, preexec_fn=None):
-        """Run ``mlmp walk`` in a child process; ``env``, ``timeout`` (s) and
-        ``preexec_fn`` are passed to :func:`subprocess.run`."""
-        cmd = self.command(base, params, seed, run_dir)
-        proc = subprocess.run(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-                              env=env, timeout=timeout, preexec_fn=preexec_fn)
-        (Path(run_dir) / "walk.log").write_text(proc.stdout + proc.stderr, encoding="utf-8")
-        if proc.returncode != 0:
-            raise SimulationFailed(_reason(proc.returncode, proc.stderr))
-        path = Path(run_dir) / "summary.json"
-        if not path.is_file():
-            raise SimulationFailed("mlmp walk wrote no summary.json")
-        return json.loads(path.read_text(encoding="utf-8"))
+    def run(self, base, params, seed, run_dir, timeout_s=None):
+        """Walk once into ``run_dir``; its printed lines go to ``walk.log``.
+
+        A walk that fails (invalid state, timeout) raises SimulationFailed with
+        the reason; its summary and recording stay in ``run_dir``.
+        """
+        from mlmp_brian.experiments.walk import failed, report_lines, run_walk
+        from mlmp_brian.provenance import atomic_path
+        summary = run_walk(self.options(base, params, seed), run_dir,
+                           progress=_Deadline(timeout_s))
+        with atomic_path(Path(run_dir) / "walk.log") as tmp:
+            tmp.write_text("\n".join(report_lines(summary)) + "\n", encoding="utf-8")
+        if failed(summary):
+            raise SimulationFailed(summary.get("reason") or "a run of the comparison failed")
+        return summary
 
 
 TASKS = {t.name: t for t in (CellTask(), NetworkTask(), WalkTask())}
@@ -347,7 +335,7 @@ def get_task(name, source=None, key="sweep.task"):
     return TASKS[name]
 
 
-def _reason(returncode, stderr):
+def child_failure(returncode, stderr):
     """Why a child process failed: its signal, or the last line it printed."""
     import signal
     if returncode < 0:
@@ -360,10 +348,10 @@ def _reason(returncode, stderr):
     return lines[-1].strip() if lines else f"process exited with status {returncode}"
 
 
-def run_task(task, base, params, seed, run_dir):
-    """Run one task into ``run_dir``; writes and returns its summary."""
+def run_task(task, base, params, seed, run_dir, timeout_s=None):
+    """Run one task into ``run_dir`` in this process; writes and returns its summary."""
     from mlmp_brian.provenance import write_json
-    summary = get_task(task).run(base, params, seed, run_dir)
+    summary = get_task(task).run(base, params, seed, run_dir, timeout_s=timeout_s)
     write_json(Path(run_dir) / "summary.json", summary)
     return summary
 

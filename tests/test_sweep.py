@@ -276,9 +276,38 @@ def test_walk_sweep_base_network_replaces_the_scenarios():
     task = WalkTask()
     base = {"scenario": "flat", "network": "nao_walking_quarter"}
     task.check_params(base, {"LHipPitch.PF.alpha": [0.02]}, "sweep.toml")
-    cmd = task.command(base, {"LHipPitch.PF.alpha": 0.02}, 3, "run")
-    assert cmd[cmd.index("--network") + 1] == "nao_walking_quarter"
-    assert "--network" not in task.command({"scenario": "flat"}, {}, 3, "run")
+    options = task.options(base, {"LHipPitch.PF.alpha": 0.02}, 3)
+    assert options.network == "nao_walking_quarter"
+    assert options.settings == [("LHipPitch.PF.alpha", 0.02)] and options.seed == 3
+    assert task.options({"scenario": "flat"}, {}, 3).network is None
+
+
+def test_walk_task_options_are_the_walk_commands(tmp_path):
+    """A swept push, switch and slope become the WalkOptions that ``mlmp walk --push
+    --no-reflex --slope`` gives; an unknown swept scenario names the sweep file."""
+    from mlmp_brian.tasks import WalkTask
+    task = WalkTask()
+    options = task.options({"scenario": "push", "reflex": True, "push": ["5:0.1:2"]},
+                           {"push.force": 30, "push.time": 4, "reflex": False, "slope": 2},
+                           0)
+    assert options.pushes == ["5:0.1:2", "30.0:0.1:4.0:0.0"]
+    assert options.reflex is False and options.phase_resetting is None
+    assert options.slope == 2.0 and options.duration is None
+    with pytest.raises(InputError, match="vary.scenario"):
+        task.check_params({"scenario": "flat"}, {"scenario": ["moonwalk"]}, "s.toml")
+
+
+def test_walk_task_stops_at_its_timeout(tmp_path):
+    """In the worker (no child process to kill) the walk stops between ticks."""
+    from mlmp_brian.errors import SimulationFailed
+    from mlmp_brian.tasks import WalkTask
+    t0 = time.time()
+    with pytest.raises(SimulationFailed, match="timeout after 0.5 s"):
+        WalkTask().run({"scenario": "flat", "duration": 20.0}, {}, 0, tmp_path,
+                       timeout_s=0.5)
+    assert time.time() - t0 < 20
+    summary = json.loads((tmp_path / "summary.json").read_text())
+    assert summary["status"] == "failed" and summary["simulated_s"] < 5.0
 
 
 def test_walk_sweep_with_a_malformed_base_network_exits_2_before_running(tmp_path, capsys):
@@ -294,7 +323,7 @@ def test_walk_sweep_with_a_malformed_base_network_exits_2_before_running(tmp_pat
 
 
 def test_walk_sweep_runs_each_walk_once_and_records_a_bad_one(tmp_path):
-    """The walk task: each run is one ``mlmp walk`` child of the worker; a walk that
+    """The walk task: each run is one library walk inside the worker; a walk that
     fails (here, a ground slope the body refuses) is a failed row with its reason."""
     path = tmp_path / "walk.toml"
     path.write_text("""
@@ -316,7 +345,7 @@ slope = [0.0, 80.0]
     assert table.loc[0.0, "status"] == "done"
     assert table.loc[0.0, "simulated_s"] == pytest.approx(0.5, abs=0.02)
     assert table.loc[80.0, "status"] == "failed" and "slope" in table.loc[80.0, "reason"]
-    # one walk process per run: its log sits in the run's folder, no second wrapper's files
+    # the walk ran in the worker: its log sits in the run's folder, no child's run file
     run_dirs = [d for d in (out / "runs").iterdir() if not d.name.startswith(".")]
     assert len(run_dirs) == 2
     for d in run_dirs:

@@ -81,16 +81,7 @@ def options_from(args):
 
 
 def run(args):
-    from mlmp_brian.experiments.walk import PRINTED, failed, run_walk
-    from mlmp_brian.provenance import dumps_line
+    from mlmp_brian.experiments.walk import failed, report_lines, run_walk
     summary = run_walk(options_from(args), args.out)
-    line = {k: summary.get(k) for k in PRINTED}
-    if "poincare" in summary:
-        line["poincare"] = {k: summary["poincare"][k] for k in ("r_star", "map_slope")}
-    if "reason" in summary:
-        line["reason"] = summary["reason"]
-    print(dumps_line(line))
-    for k, v in summary.get("comparison", {}).items():
-        print(f"  {k}: fell={v['fell']} distance={v['distance_m']:.3f} m "
-              f"resets={v['phase_resets']}")
+    print("\n".join(report_lines(summary)))
     return 1 if failed(summary) else 0

@@ -356,6 +356,20 @@ def phase_reset_comparison(sc, spec, config, settings, out, video=False, progres
     return summary
 
 
+def report_lines(summary):
+    """What ``mlmp walk`` prints: the summary's main fields as one JSON line, then one
+    line per run of a Fig. 8 comparison."""
+    from mlmp_brian.provenance import dumps_line
+    line = {k: summary.get(k) for k in PRINTED}
+    if "poincare" in summary:
+        line["poincare"] = {k: summary["poincare"][k] for k in ("r_star", "map_slope")}
+    if "reason" in summary:
+        line["reason"] = summary["reason"]
+    return [dumps_line(line)] + [
+        f"  {k}: fell={v['fell']} distance={v['distance_m']:.3f} m resets={v['phase_resets']}"
+        for k, v in summary.get("comparison", {}).items()]
+
+
 def failed(summary):
     """Whether a walk's summary (or one run of its Fig. 8 comparison) failed."""
     runs = [summary] + list(summary.get("comparison", {}).values())

@@ -1,0 +1,340 @@
+"""Running a sweep on Dask: one run per task, resumable, failures recorded.
+
+:func:`execute_run` runs one job on a worker, into ``runs/.tmp-*``, and renames
+the folder to ``runs/NAME`` once its ``result.json`` is complete (failed runs
+included), so that an interrupted sweep resumes where it stopped.  A run
+executes in the Dask worker itself (isolation ``worker``: a crash costs the
+worker, which Dask restarts, and the run is recorded as failed) or in a fresh
+``python -m mlmp_brian.tasks`` child (isolation ``process``: a crash or a
+timeout costs one run).  :func:`run_sweep` is the driver.
+"""
+import contextlib
+import json
+import os
+import shutil
+import socket
+import subprocess
+import sys
+import time
+import uuid
+from pathlib import Path
+
+from mlmp_brian.errors import InputError
+from mlmp_brian.sweep_file import Metric, has_path
+from mlmp_brian.tasks import child_failure, get_task
+
+_RESULT = "result.json"
+
+
+def _die_with_parent():
+    """In a child process: get SIGKILL when the worker that started it dies (Linux)."""
+    try:
+        import ctypes
+        import signal
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
+try:
+    from distributed.diagnostics.plugin import WorkerPlugin as _WorkerPlugin
+except ImportError:  # pragma: no cover - distributed is a dependency
+    _WorkerPlugin = object
+
+
+class PrepareWorker(_WorkerPlugin):
+    """Worker plugin: import Brian2 in the worker's main thread.
+
+    Brian2 installs a SIGINT handler on import, which Python allows only in the
+    main thread; the runs themselves execute in the worker's task thread.
+    """
+
+    name = "mlmp-prepare"
+
+    def setup(self, worker):
+        import brian2  # noqa: F401
+
+    def teardown(self, worker):
+        pass
+
+
+def _worker_label():
+    try:
+        from distributed import get_worker
+        name = get_worker().name
+    except (ImportError, ValueError):
+        name = f"pid{os.getpid()}"
+    return f"{socket.gethostname()}-w{name}"
+
+
+def finished(out, name):
+    """The stored record of a finished run, or None."""
+    path = Path(out) / "runs" / name / _RESULT
+    if not path.is_file():
+        return None
+    try:
+        return json.loads(path.read_text(encoding="utf-8"))
+    except (OSError, json.JSONDecodeError):
+        return None
+
+
+def _publish(tmp, final):
+    """Rename a finished run folder into place; the first complete one wins."""
+    try:
+        os.rename(tmp, final)
+    except OSError:
+        if (Path(final) / _RESULT).is_file():   # another attempt finished first
+            shutil.rmtree(tmp, ignore_errors=True)
+            return
+        shutil.rmtree(final, ignore_errors=True)   # an incomplete leftover
+        os.rename(tmp, final)
+
+
+def record_failure(out, name, params, seed, reason, attempts=0):
+    """Write the record of a run that never reported back (its worker died)."""
+    from mlmp_brian.provenance import write_json
+    runs = Path(out) / "runs"
+    tmp = runs / f".tmp-{name}-{uuid.uuid4().hex[:8]}"
+    tmp.mkdir(parents=True)
+    record = {"name": name, "status": "failed", "reason": reason, "seed": seed,
+              "parameters": params, "metrics": {}, "elapsed_s": None, "attempts": attempts,
+              "worker": None}
+    write_json(tmp / _RESULT, record)
+    _publish(tmp, runs / name)
+    return record
+
+
+def _in_child(job, tmp, cache):
+    """One attempt in a fresh ``python -m mlmp_brian.tasks`` process: (status, reason,
+    summary).  A timeout or a crash of the child costs this run only."""
+    spec_path = tmp / "run.json"
+    spec_path.write_text(json.dumps({k: job[k] for k in ("task", "base", "params", "seed")}
+                                    | {"run_dir": str(tmp)}, default=str), encoding="utf-8")
+    env = dict(os.environ, MLMP_BRIAN_CACHE=str(cache))
+    try:
+        with open(tmp / "stderr.txt", "w", encoding="utf-8") as err:
+            proc = subprocess.run([sys.executable, "-m", "mlmp_brian.tasks", str(spec_path)],
+                                  stdout=subprocess.DEVNULL, stderr=err, env=env,
+                                  preexec_fn=_die_with_parent, timeout=job["timeout_s"] or None)
+    except subprocess.TimeoutExpired:
+        return "failed", f"timeout after {job['timeout_s']} s", {}
+    if proc.returncode:
+        return "failed", child_failure(proc.returncode,
+                                       (tmp / "stderr.txt").read_text(encoding="utf-8")), {}
+    return "done", None, json.loads((tmp / "summary.json").read_text(encoding="utf-8"))
+
+
+def _in_worker(job, tmp, cache):
+    """One attempt inside this worker process: (status, reason, summary)."""
+    from mlmp_brian import engine
+    from mlmp_brian.tasks import run_task
+    engine.configure(cache_dir=str(cache))
+    try:
+        return "done", None, run_task(job["task"], job["base"], job["params"], job["seed"], tmp,
+                                      timeout_s=job["timeout_s"] or None)
+    except Exception as exc:   # a failed run is a result, not a crash of the sweep
+        return "failed", f"{type(exc).__name__}: {exc}", {}
+
+
+def _record(job, status, reason, summary, attempts, elapsed, label):
+    """The ``result.json`` of a run: status, reason, metrics and provenance."""
+    from mlmp_brian.provenance import provenance
+    metrics = [Metric(*m) for m in job["metrics"]]
+    values = {}
+    if status == "done":
+        summary = summary if isinstance(summary, dict) else {}
+        values = {m.name: m.value(summary) for m in metrics}
+        missing = [m.field for m in metrics if values[m.name] is None
+                   and not has_path(summary, m.field)]
+        if missing:
+            status, reason, values = "failed", f"summary has no field {missing[0]!r}", {}
+    return {"name": job["name"], "status": status, "reason": reason, "seed": job["seed"],
+            "parameters": job["params"], "metrics": values,
+            "elapsed_s": round(elapsed, 3), "attempts": attempts, "worker": label,
+            "provenance": provenance(seed=job["seed"],
+                                     parameters=dict(job["base"], **job["params"]),
+                                     task=job["task"])}
+
+
+def execute_run(job):
+    """Run one job and store its record; never raises for a failed run.
+
+    ``job`` holds ``out``, ``name``, ``task``, ``base``, ``params``, ``seed``,
+    ``metrics`` (list of [name, field, invert]), ``isolation``, ``timeout_s``,
+    ``retries`` and ``cache_root``.  The run writes into
+    ``out/runs/.tmp-NAME-*`` and the folder is renamed to ``out/runs/NAME`` once
+    its ``result.json`` is complete, failed runs included.
+    """
+    from mlmp_brian.provenance import write_json
+    out = Path(job["out"])
+    done = finished(out, job["name"])
+    if done is not None:
+        return done
+    label = _worker_label()
+    cache = Path(job["cache_root"]) / label
+    attempt = _in_child if job["isolation"] == "process" else _in_worker
+    attempts = 0
+    t0 = time.perf_counter()
+    while True:
+        attempts += 1
+        tmp = out / "runs" / f".tmp-{job['name']}-{uuid.uuid4().hex[:8]}"
+        tmp.mkdir(parents=True)
+        status, reason, summary = attempt(job, tmp, cache)
+        if status == "done" or attempts > job["retries"] or "timeout" in (reason or ""):
+            break
+        shutil.rmtree(tmp, ignore_errors=True)
+    record = _record(job, status, reason, summary, attempts, time.perf_counter() - t0, label)
+    write_json(tmp / _RESULT, record)
+    _publish(tmp, out / "runs" / job["name"])
+    return record
+
+
+# ---------------------------------------------------------------- the driver
+
+def default_cache_root():
+    """Root of the per-worker Brian2 caches (``~/.cache/mlmp-brian/sweep-workers``)."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    return os.path.join(base, "mlmp-brian", "sweep-workers")
+
+
+@contextlib.contextmanager
+def dask_client(workers=None, scheduler=None, retries=1, timeout_s=5.0):
+    """A Dask client: on ``scheduler`` if given, else on an embedded local cluster.
+
+    The local cluster has ``workers`` single-threaded worker processes (default:
+    one per core).  A scheduler that does not answer within ``timeout_s``
+    raises :class:`InputError`.
+    """
+    import logging
+
+    import dask
+    from distributed import Client, LocalCluster
+    if scheduler:
+        try:
+            client = Client(scheduler, timeout=f"{timeout_s}s")
+        except (OSError, TimeoutError, ValueError) as exc:
+            first = str(exc).splitlines()[0] if str(exc) else ""
+            raise InputError(f"no Dask scheduler answers at {scheduler!r} "
+                             f"({type(exc).__name__}: {first})", "--scheduler") from None
+        try:
+            yield client
+        finally:
+            client.close()
+        return
+    n = workers or os.cpu_count() or 1
+    # a worker that dies while running a run is retried on another `retries` times
+    with dask.config.set({"distributed.scheduler.allowed-failures": int(retries)}):
+        with LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                          dashboard_address=":0", silence_logs=logging.CRITICAL) as cluster:
+            with Client(cluster) as client:
+                yield client
+
+
+def dashboard(client):
+    """The dashboard address, or why there is none."""
+    services = client.scheduler_info().get("services", {})
+    if "dashboard" in services:
+        return client.dashboard_link
+    return "none (the Dask dashboard needs bokeh>=3.1: pip install bokeh)"
+
+
+def pending_runs(sweep, out, retry_failed=False):
+    """The runs without a finished record (and the failed ones, if ``retry_failed``)."""
+    todo = []
+    for r in sweep.runs:
+        rec = finished(out, r.name)
+        if rec is None:
+            todo.append(r)
+        elif retry_failed and rec.get("status") != "done":
+            shutil.rmtree(Path(out) / "runs" / r.name, ignore_errors=True)
+            todo.append(r)
+    return todo
+
+
+def _submit(client, sweep, todo, out, retries, cache_root):
+    """Submit one :func:`execute_run` per run; returns {future: run}."""
+    metrics = [[m.name, m.field, m.invert] for m in sweep.metrics]
+    futures = {}
+    for r in todo:
+        job = {"out": str(out.resolve()), "name": r.name, "task": sweep.task,
+               "base": sweep.base, "params": r.params, "seed": r.seed, "metrics": metrics,
+               "isolation": sweep.isolation, "timeout_s": sweep.timeout_s,
+               "retries": int(retries), "cache_root": cache_root}
+        f = client.submit(execute_run, job, key=f"run-{r.name}-{uuid.uuid4().hex[:6]}",
+                          pure=False)
+        futures[f] = r
+    return futures
+
+
+def _collect(futures, out, retries, progress):
+    """Wait for every run; a run whose worker died is recorded as failed.  Returns the
+    number of runs that came back."""
+    from distributed import KilledWorker, as_completed
+
+    from mlmp_brian.progress import bar
+    done = failed = 0
+    with bar(len(futures), unit="run", enabled=progress) as shown:
+        for f in as_completed(futures):
+            r = futures[f]
+            try:
+                rec = f.result()
+            except KilledWorker as exc:
+                rec = record_failure(out, r.name, r.params, r.seed,
+                                     f"worker died running it ({exc})", retries + 1)
+            except Exception as exc:   # the run never reported: record why
+                rec = record_failure(out, r.name, r.params, r.seed,
+                                     f"{type(exc).__name__}: {exc}")
+            if rec.get("status") == "done":
+                done += 1
+            else:
+                failed += 1
+            shown.set_postfix(done=done, failed=failed, remaining=len(futures) - done - failed)
+            shown.update(1)
+    return done + failed
+
+
+def _prepare_out(sweep, out):
+    """The output folder with ``runs/``, a copy of the sweep file, no stale attempts."""
+    runs_dir = out / "runs"
+    runs_dir.mkdir(parents=True, exist_ok=True)
+    for stale in runs_dir.glob(".tmp-*"):   # attempts of an interrupted sweep
+        shutil.rmtree(stale, ignore_errors=True)
+    (out / "sweep.toml").write_text(sweep.text, encoding="utf-8")
+
+
+def run_sweep(sweep, out, workers=None, scheduler=None, retries=1, retry_failed=False,
+              cache_root=None, progress=None, log=print):
+    """Run every unfinished run of ``sweep`` into ``out``; aggregate and plot.
+
+    ``progress`` None shows a bar unless :func:`mlmp_brian.progress.quiet`.
+
+    Returns
+    -------
+    dict
+        ``total``, ``skipped`` (finished before), ``executed``, ``done``,
+        ``failed``, ``missing`` (of all runs), ``elapsed_s``, ``table`` and ``plots``.
+    """
+    from mlmp_brian.sweep_results import aggregate, plot_results
+    out = Path(out)
+    _prepare_out(sweep, out)
+    todo = pending_runs(sweep, out, retry_failed)
+    stats = {"total": len(sweep.runs), "skipped": len(sweep.runs) - len(todo), "executed": 0}
+    t0 = time.perf_counter()
+    log(f"sweep {sweep.name}: {len(sweep.runs)} runs, {stats['skipped']} finished before, "
+        f"{len(todo)} to run")
+    if todo:
+        cache_root = str(cache_root or default_cache_root())
+        with dask_client(workers, scheduler, retries) as client:
+            log(f"dask: {len(client.scheduler_info().get('workers', {}))} workers, "
+                f"dashboard: {dashboard(client)}")
+            if sweep.isolation == "worker":   # restarted workers get it too
+                client.register_plugin(PrepareWorker(), name=PrepareWorker.name)
+            futures = _submit(client, sweep, todo, out, retries, cache_root)
+            stats["executed"] = _collect(futures, out, retries, progress)
+    table = aggregate(sweep, out)
+    for status in ("done", "failed", "missing"):
+        stats[status] = int((table["status"] == status).sum())
+    stats["elapsed_s"] = round(time.perf_counter() - t0, 2)
+    stats["table"] = str(out / "results.parquet")
+    stats["plots"] = [str(p) for p in plot_results(sweep, table, out)]
+    return stats
