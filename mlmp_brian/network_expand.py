@@ -15,7 +15,8 @@ description"):
 - ``[coupling.NAME]`` tables are named couplings: a file that extends another
   changes one by naming it (``[coupling.hip_to_knee] weight = 2``), removes one
   with ``remove = true`` and adds new ones after the base's; ``mirror = true``
-  adds the other side's copy right after the entry.  A ``[[coupling]]`` list is
+  adds the other side's copy right after the entry.  ``[programs.NAME]
+  remove = true`` removes a motor program the same way.  A ``[[coupling]]`` list is
   the unnamed form: it replaces the base's couplings whole.
 """
 import re
@@ -136,6 +137,26 @@ def derived_range(posture):
     return [round(posture - 1.0, 9), round(posture + 1.0, 9)]
 
 
+def without_removed(raw, src, where, example):
+    """The named entries of ``raw`` (tables), minus those a file marks ``remove = true``.
+
+    ``remove`` must name an entry of the base: a merged entry holding nothing but
+    ``remove`` was never declared, which is an error naming the key.
+    """
+    table(raw, src, where, example)
+    out = {}
+    for name, entry in raw.items():
+        w = key_in(where, name)
+        table(entry, src, w)
+        if not get_flag(entry, "remove", src, w):
+            out[name] = {k: v for k, v in entry.items() if k != "remove"}
+        elif set(entry) == {"remove"}:
+            known = [n for n, d in raw.items() if isinstance(d, dict) and set(d) != {"remove"}]
+            raise InputError(f"no {where} entry {name!r} to remove; the base declares "
+                             f"{', '.join(known) or 'none'}", src, f"{w}.remove")
+    return out
+
+
 def expand_couplings(raw, src):
     """``[(key, coupling table)]`` in build order, from named tables or a list.
 
@@ -144,17 +165,10 @@ def expand_couplings(raw, src):
     """
     if isinstance(raw, list):
         return [(f"coupling[{n}]", c) for n, c in enumerate(raw)]
-    table(raw, src, "coupling", "[coupling.hip_to_knee] or [[coupling]]")
     out = []
-    for name, c in raw.items():
+    for name, c in without_removed(raw, src, "coupling", "[coupling.hip_to_knee]").items():
         where = key_in("coupling", name)
-        check_keys(table(c, src, where), COUPLING_KEYS | {"mirror", "remove"}, src, where)
-        if get_flag(c, "remove", src, where):
-            if "source" not in c:
-                known = [n for n, d in raw.items() if isinstance(d, dict) and "source" in d]
-                raise InputError(f"no coupling {name!r} to remove; the base declares "
-                                 f"{', '.join(known) or 'none'}", src, f"{where}.remove")
-            continue
+        check_keys(c, COUPLING_KEYS | {"mirror"}, src, where)
         entry = {k: v for k, v in c.items() if k != "mirror"}
         out.append((where, entry))
         if get_flag(c, "mirror", src, where):

@@ -19,7 +19,8 @@ from pathlib import Path
 from mlmp_brian.errors import InputError
 from mlmp_brian.models import check_value, load_model
 from mlmp_brian.network_expand import (COUPLING_KEYS, JOINT_KEYS, derived_range,
-                                       expand_couplings, expand_joints, merged)
+                                       expand_couplings, expand_joints, merged,
+                                       without_removed)
 from mlmp_brian.network_tables import read_body, read_programs, read_reset, read_startup
 from mlmp_brian.resources import find_network, networks_dir
 from mlmp_brian.signals import parse_signal
@@ -235,6 +236,8 @@ def load_network(name_or_path, overrides=None):
     data["coupling"] = [c for _, c in entries]
     couplings = [_coupling(c, joints, models, path, where) for where, c in entries]
     names = [j.name for j in joints]
+    data["programs"] = without_removed(data.get("programs", {}), path, "programs",
+                                       "[programs.recovery]")
     spec = NetworkSpec(path, net.get("name", path.stem), net.get("description", ""), dt,
                        method, models, parameters, joints, couplings, data,
                        reset=read_reset(data.get("reset", {}), names, path),
