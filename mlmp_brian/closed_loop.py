@@ -49,8 +49,6 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from mlmp_brian.errors import InputError, SimulationFailed
-from mlmp_brian.loop import _tables
-from mlmp_brian.loop._tables import expand_key  # noqa: F401  (re-export for callers)
 from mlmp_brian.loop.checks import body_problem, network_problem
 from mlmp_brian.loop.motor_map import LayerOutput, MotorMap, start_posture
 from mlmp_brian.loop.phase_reset import PhaseReset
@@ -59,6 +57,7 @@ from mlmp_brian.loop.pulses import Pulses
 from mlmp_brian.loop.schedule import Schedule, ScheduleEntry, parse_schedule  # noqa: F401
 from mlmp_brian.loop.sensor_map import SensorMap
 from mlmp_brian.loop.startup import StartupRamp
+from mlmp_brian.network_file import expand_key  # noqa: F401  (re-export for callers)
 
 
 @dataclass
@@ -83,10 +82,10 @@ class LoopConfig:
 
 def _recovery_program(spec):
     """The network's enabled ``recovery`` program, or None."""
-    if "recovery" not in spec.raw.get("programs", {}):
+    program = spec.programs.get("recovery")
+    if program is None or not program["enabled"]:     # an extending file may turn it off
         return None
-    program = _tables.read_program(spec, "recovery")
-    return program if program["enabled"] else None   # an extending file may turn it off
+    return program
 
 
 class ClosedLoop:
@@ -115,7 +114,7 @@ class ClosedLoop:
         if abs(round(cdt / float(spec.dt / second)) * float(spec.dt / second) - cdt) > 1e-9:
             raise InputError(f"control tick {cdt} s is not a multiple of the RG step "
                              f"{spec.dt}", key="control_dt")
-        body = _tables.read_body(spec)
+        body = dict(spec.body)
         if config.sole_spin is not None:
             body["sole_spin"] = config.sole_spin
         self.body = NaoBody(slope_deg=config.slope_deg, friction=config.friction,
@@ -126,12 +125,10 @@ class ClosedLoop:
         try:
             for push in config.pushes:
                 self.body.add_push(*push)
-            # the file's tables first: a bad key is an error before any Brian2 object exists
-            reset, startup = _tables.read_reset(spec), _tables.read_startup(spec)
-            program = _recovery_program(spec)
+            # the NAO joints first: a bad name is an error before any Brian2 object exists
             self.motor = MotorMap(spec, self.body.index)
             self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
-            self._parts(reset, startup, program)
+            self._parts(spec.reset, spec.startup, _recovery_program(spec))
             self._prepare(recorder)
         except BaseException:
             self.body.close()

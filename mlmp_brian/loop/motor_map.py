@@ -49,19 +49,13 @@ class LayerOutput:
         return eval(self._code, {"__builtins__": {}}, self._namespace)
 
 
-def nao_names(joint):
-    """The NAO joint names a CPG joint drives (its ``nao`` key; default its own name)."""
-    nao = joint.extra.get("nao", [joint.name])
-    return [nao] if isinstance(nao, str) else list(nao)
-
-
 class MotorMap:
     """Route the CPG joints' angle targets to the NAO joints.
 
     Parameters
     ----------
     spec : NetworkSpec
-        The joints and their ``nao`` names.
+        The joints and the NAO joints each drives (``JointSpec.nao``).
     body_index : callable
         NAO joint name -> index in the body's joint list; raises InputError for
         an unknown name (``NaoBody.index``).
@@ -80,7 +74,7 @@ class MotorMap:
     def __init__(self, spec, body_index):
         names, src = [], []
         for k, joint in enumerate(spec.joints):
-            for n in nao_names(joint):
+            for n in joint.nao:
                 body_index(n)      # InputError for an unknown NAO joint
                 where = f"joints.{joint.name}.nao"
                 if n in names:
@@ -112,7 +106,7 @@ def start_posture(spec, slope_deg=0.0):
     from mlmp_brian.body import WALKING_POSTURE
     posture = dict(WALKING_POSTURE)
     for joint in spec.joints:
-        for n in nao_names(joint):
+        for n in joint.nao:
             posture[n] = joint.posture
     for side in "LR":
         posture[side + "AnklePitch"] = posture.get(side + "AnklePitch", 0.0) - \

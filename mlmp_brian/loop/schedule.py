@@ -12,7 +12,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from mlmp_brian.errors import InputError
-from mlmp_brian.loop._tables import expand_key
+from mlmp_brian.network_file import expand_key
 
 
 @dataclass

@@ -1,0 +1,398 @@
+"""The closed loop's parts, each built and stepped on its own (plain arrays, no PyBullet)."""
+from types import SimpleNamespace
+
+import numpy as np
+import pytest
+
+from mlmp_brian.errors import InputError
+from mlmp_brian.loop.checks import MAX_MEMBRANE, body_problem, network_problem
+from mlmp_brian.loop.motor_map import LayerOutput, MotorMap
+from mlmp_brian.loop.phase_reset import MIN_SWING, PhaseReset
+from mlmp_brian.loop.programs import QUIET_START, ProgramSwitch, Trigger
+from mlmp_brian.loop.pulses import Pulses
+from mlmp_brian.loop.schedule import Schedule, ScheduleEntry, parse_schedule
+from mlmp_brian.loop.sensor_map import SensorMap
+from mlmp_brian.loop.startup import StartupRamp
+from mlmp_brian.recording import Recorder
+
+DT = 0.01
+JOINTS = ["LHipPitch", "RHipPitch", "LKneePitch"]
+
+
+def fake_spec(joints=JOINTS, nao=None, sensors=None, models=None):
+    nao = nao or {}
+    sensors = sensors or {}
+    js = [SimpleNamespace(name=n, nao=nao.get(n, [n]), posture=0.0,
+                          sensors={r: SimpleNamespace(name=r, signal=sig)
+                                   for r, sig in sensors.get(n, {}).items()})
+          for n in joints]
+    return SimpleNamespace(joints=js, joint_names=list(joints), path="test.toml",
+                           models=models or {})
+
+
+def reading(**kw):
+    """A fabricated Sensors reading with distinct values everywhere."""
+    s = dict(time=0.0, q=np.array([0.1, 0.2, 0.3, 0.4]), dq=np.zeros(4),
+             fsr=np.arange(1.0, 9.0).reshape(2, 4), contact=np.array([True, False]),
+             torso_rpy=np.array([0.01, 0.02, 0.03]), gyro=np.array([0.4, 0.5, 0.6]),
+             accel=np.array([1.5, -2.5, 9.8]), com=np.zeros(3), com_projection=np.zeros(2),
+             base_position=np.zeros(3))
+    s.update(kw)
+    return SimpleNamespace(**s)
+
+
+class FakeGroup:
+    """A Brian2 group's ``variables[name].get_value()`` on plain arrays."""
+
+    def __init__(self, **arrays):
+        self.variables = {k: SimpleNamespace(get_value=(lambda a=a: a))
+                          for k, a in arrays.items()}
+
+
+# ---------------------------------------------------------------- sensor map
+def test_sensor_map_writes_every_signal_from_a_fabricated_reading():
+    spec = fake_spec(sensors={
+        "LHipPitch": {"ES": "angle", "FS": "angle:LKneePitch", "TP": "torso_pitch",
+                      "TR": "torso_roll"},
+        "RHipPitch": {"AR": "force_rear:left", "AF": "force_front:right", "AA": "force:right",
+                      "C": "contact:right"},
+        "LKneePitch": {"GP": "torso_pitch_rate", "GR": "torso_roll_rate", "X": "accel_x",
+                       "Y": "accel_y"}})
+    sensors = [(k, s) for k, j in enumerate(spec.joints) for s in j.sensors.values()]
+    phi = np.full(len(sensors), np.nan)
+    smap = SensorMap(spec, sensors, {"LHipPitch": 2, "RHipPitch": 0, "LKneePitch": 3}, phi)
+    out = smap.step(reading())
+    assert out is phi
+    fsr = np.arange(1.0, 9.0).reshape(2, 4)
+    expected = [0.3, 0.4, 0.02, 0.01,
+                fsr[0, 2] + fsr[0, 3], fsr[1, 0] + fsr[1, 1], fsr[1].sum(), 0.0,
+                0.5, 0.4, 1.5, -2.5]
+    assert phi.tolist() == expected
+
+
+def test_sensor_map_rejects_an_unknown_signal_and_a_foot_less_force():
+    for sig, needle in (("elbow_angle", "unknown signal"), ("force", "left' or ':right")):
+        spec = fake_spec(sensors={"LHipPitch": {"ES": sig}})
+        sensors = [(0, spec.joints[0].sensors["ES"])]
+        with pytest.raises(InputError, match=needle) as err:
+            SensorMap(spec, sensors, {"LHipPitch": 0}, np.zeros(1))
+        assert err.value.key == "joints.LHipPitch.sensors.ES"
+
+
+# ---------------------------------------------------------------- motor map
+BODY = ["LHipPitch", "RHipPitch", "LKneePitch", "RKneePitch", "LHipYawPitch"]
+
+
+def body_index(name):
+    if name not in BODY:
+        raise InputError(f"unknown joint {name!r}", key="joint")
+    return BODY.index(name)
+
+
+def test_motor_map_drives_the_right_nao_joints():
+    spec = fake_spec(nao={"LKneePitch": ["RKneePitch", "LKneePitch"]})
+    mm = MotorMap(spec, body_index)
+    assert mm.target_names == ["LHipPitch", "RHipPitch", "RKneePitch", "LKneePitch"]
+    targets = mm.step(np.array([0.1, -0.2, 0.7]))
+    assert targets.tolist() == [0.1, -0.2, 0.7, 0.7]
+    # angle sensors read the first NAO joint their CPG joint drives
+    assert mm.angle_index == {"LHipPitch": 0, "RHipPitch": 1, "LKneePitch": 3}
+
+
+@pytest.mark.parametrize("nao, needle", [
+    ({"RHipPitch": ["LHipPitch"]}, "driven by two CPG joints"),
+    ({"LKneePitch": ["LHipYawPitch"]}, "HipYawPitch is not driven"),
+    ({"LKneePitch": ["LElbowRoll"]}, "unknown joint"),
+])
+def test_motor_map_rejects_bad_nao_names(nao, needle):
+    with pytest.raises(InputError, match=needle):
+        MotorMap(fake_spec(nao=nao), body_index)
+
+
+def test_layer_output_reads_the_equation_files_angle():
+    from brian2 import Equations
+    from mlmp_brian.network import load_network
+    joint = load_network("nao_walking").models["JOINT"]
+    eqs = Equations(joint.full_equations())
+    posture, i_mn = np.array([0.1, 0.2, -0.3]), np.array([0.01, -0.5, 0.25])
+    g = FakeGroup(posture=posture, I_mn=i_mn)
+    g.name = "JOINT"
+    g.variables[joint.output] = SimpleNamespace(expr=eqs[joint.output].expr.code)
+    angle = LayerOutput(g, joint.output)
+    assert angle.expr == "posture + I_mn"            # eq. 15 as joint.eqs writes it
+    assert np.array_equal(angle(), np.array([0.1, 0.2, -0.3]) + np.array([0.01, -0.5, 0.25]))
+    i_mn[:] = 0.0                                    # in place, as the summed updater writes
+    assert np.array_equal(angle(), [0.1, 0.2, -0.3])
+    g.variables["angle"] = SimpleNamespace(expr="posture + exp(I_mn)")
+    with pytest.raises(InputError, match="exp"):
+        LayerOutput(g, "angle")
+
+
+# ---------------------------------------------------------------- pulses
+def test_a_pulse_adds_for_exactly_its_duration():
+    p = Pulses(2)
+    p.add(0.10, 0.13, [2.0, -2.0])
+    p.add(0.12, 0.20, [1.0, 1.0])
+    out = np.zeros(2)
+    seen = {}
+    for k in range(25):
+        seen[k] = p.current(k * DT, out).copy()
+    assert all(np.array_equal(seen[k], [0, 0]) for k in range(10))
+    assert seen[10].tolist() == [2.0, -2.0] and seen[11].tolist() == [2.0, -2.0]
+    assert seen[12].tolist() == [3.0, -1.0]           # they add up
+    assert all(seen[k].tolist() == [1.0, 1.0] for k in range(13, 20))
+    assert all(np.array_equal(seen[k], [0, 0]) for k in range(20, 25))
+    assert len(p) == 0                                 # ended pulses are dropped
+
+
+def test_pulses_render_gives_what_current_gives_on_the_same_grid():
+    p, q = Pulses(3), Pulses(3)
+    for sched in (p, q):
+        sched.add(0.05, 0.08, [1.0, 0.0, -1.0])
+        sched.add(0.07, 0.30, [0.5, 0.25, 0.0])
+    grid = np.arange(40) * DT
+    rendered = p.render(grid)
+    stepped = np.array([q.current(t, np.zeros(3)).copy() for t in grid])
+    assert np.array_equal(rendered, stepped)
+    assert rendered[7].tolist() == [1.5, 0.25, -1.0]
+    p.clear()
+    assert not p.render(grid).any()
+    with pytest.raises(ValueError):
+        p.add(0.0, 1.0, [1.0])
+
+
+# ---------------------------------------------------------------- start-up ramp
+def test_ramp_is_zero_at_start_and_full_after_the_ramp():
+    alpha = np.array([4.0, 4.0, 2.0, 2.0])
+    cells = np.array([True, True, False, False])
+    ramp = StartupRamp({"ramp": 1.0, "cells": cells}, alpha, DT)
+    ramp.step(0.0)
+    assert alpha.tolist() == [0.0, 0.0, 2.0, 2.0]     # cells outside the ramp keep theirs
+    ramp.step(0.5)
+    assert alpha.tolist() == [2.0, 2.0, 2.0, 2.0]
+    ramp.aim(slice(0, 2), 6.0)                         # a control set during the ramp
+    ramp.step(1.0)
+    assert alpha.tolist() == [6.0, 6.0, 2.0, 2.0]
+    alpha[:2] = 1.0                                    # after the ramp it writes nothing
+    ramp.step(1.0 + 2 * DT)
+    assert alpha.tolist() == [1.0, 1.0, 2.0, 2.0]
+
+
+def test_no_ramp_writes_nothing():
+    alpha = np.array([4.0, 4.0])
+    ramp = StartupRamp(None, alpha, DT)
+    ramp.step(0.0)
+    ramp.aim(slice(None), 1.0)
+    assert alpha.tolist() == [4.0, 4.0]
+
+
+# ---------------------------------------------------------------- schedule
+@pytest.fixture(scope="module")
+def models():
+    from mlmp_brian.network import load_network
+    return load_network("nao_walking").models
+
+
+def schedule_setup(models, entries, startup=None):
+    spec = fake_spec(models=models)
+    pf = FakeGroup(alpha_MLR=np.full(6, 4.0), theta_MLR=np.zeros(6))
+    groups = {"PF": pf, "RG": FakeGroup(sigma_s=np.zeros(6)), "MN": FakeGroup(),
+              "SN": FakeGroup(), "JOINT": FakeGroup()}
+    alpha = pf.variables["alpha_MLR"].get_value()
+    ramp = StartupRamp(startup, alpha, DT)
+    return Schedule(spec, groups, [], entries, ramp), ramp, pf
+
+
+def test_schedule_applies_at_the_right_tick(models):
+    entries = [parse_schedule("0.5:*HipPitch.PF.theta_MLR=0.15"),
+               ScheduleEntry(0.2, "RG.sigma_s", 3.0)]
+    sched, _, pf = schedule_setup(models, entries)
+    theta = pf.variables["theta_MLR"].get_value()
+    applied = [sched.step(k * DT) for k in range(60)]
+    assert [k for k, n in enumerate(applied) if n] == [20, 50]
+    assert theta.tolist() == [0.15] * 4 + [0.0, 0.0]  # both hips, not the knee
+
+
+def test_schedule_during_the_ramp_sets_where_the_ramp_aims(models):
+    startup = {"ramp": 1.0, "cells": np.ones(6, bool)}
+    sched, ramp, pf = schedule_setup(models, [ScheduleEntry(0.3, "LHipPitch.PF.alpha_MLR", 8.0)],
+                                     startup)
+    for k in range(101):
+        ramp.step(k * DT)
+        sched.step(k * DT)
+    assert pf.variables["alpha_MLR"].get_value().tolist() == [8.0, 8.0] + [4.0] * 4
+
+
+@pytest.mark.parametrize("key, needle", [
+    ("PF.nope", "unknown parameter"), ("Elbow.PF.alpha_MLR", "unknown joint"),
+    ("alpha_MLR", "expected POP.param"), ("*Elbow.PF.theta_MLR", "no joint matches")])
+def test_schedule_rejects_bad_keys_before_the_run(models, key, needle):
+    with pytest.raises(InputError, match=needle):
+        schedule_setup(models, [ScheduleEntry(1.0, key, 1.0)])
+
+
+def test_parse_schedule_rejects_bad_text():
+    assert parse_schedule("10:PF.alpha_MLR=2") == ScheduleEntry(10.0, "PF.alpha_MLR", 2.0)
+    for text in ("10-PF.alpha_MLR=2", "-1:PF.alpha_MLR=2", "1:PF.alpha_MLR=nan"):
+        with pytest.raises(InputError):
+            parse_schedule(text)
+
+
+# ---------------------------------------------------------------- phase resetting
+RESET = {"amplitude": 2.0, "duration": 0.03, "start": 0.1, "min_interval": 0.25,
+         "polarity": np.array([1.0, -1.0, 0.0]), "landing_mask": np.array([1.0, 0.0, 0.0]),
+         "start_delay": np.array([0.0, 0.0, 0.2])}
+SQUARE = np.array([[-0.1, -0.1], [0.1, -0.1], [0.1, 0.1], [-0.1, 0.1]])
+
+
+def walk_feet(reset, contacts, com=(0.0, 0.0)):
+    """Step a PhaseReset through contact pairs, one tick each; returns it and its pulses."""
+    pr = PhaseReset(reset, lambda foot: SQUARE)
+    pulses = Pulses(6)
+    for k, c in enumerate(contacts):
+        pr.step(reading(contact=np.array(c), com_projection=np.array(com)), k * DT, pulses)
+    return pr, pulses
+
+
+def test_phase_reset_fires_once_per_landing():
+    swing = int(round(MIN_SWING / DT)) + 1
+    contacts = [(True, True)] * 5 + [(False, True)] * swing + [(True, True)] * 30
+    pr, pulses = walk_feet(RESET, contacts)
+    assert len(pr.times) == 1
+    assert pr.times[0][0] == pytest.approx((5 + swing) * DT) and pr.times[0][1] == 0
+    # the landing pattern: only the masked joint, E and F of opposite sign, left foot +
+    assert pulses.render([(5 + swing) * DT])[0].tolist() == [2.0, -2.0, 0, 0, 0, 0]
+
+
+def test_phase_reset_ignores_chatter_and_a_com_outside_the_foot():
+    chatter = [(True, True)] * 5 + [(False, True)] * 2 + [(True, True)] * 30
+    assert walk_feet(RESET, chatter)[0].times == []
+    landing = [(True, True)] * 5 + [(True, False)] * 10 + [(True, True)] * 30
+    assert walk_feet(RESET, landing, com=(0.5, 0.0))[0].times == []
+    right = walk_feet(RESET, landing)
+    assert [f for _, f in right[0].times] == [1]
+    assert right[1].render([15 * DT])[0].tolist() == [-2.0, 2.0, 0, 0, 0, 0]
+
+
+def test_phase_reset_waits_min_interval_between_resets_of_a_foot():
+    step = [(False, True)] * 10 + [(True, True)] * 5       # a landing every 0.15 s
+    pr, _ = walk_feet(RESET, step * 6)
+    times = [t for t, _ in pr.times]
+    assert len(times) >= 2 and min(np.diff(times)) >= RESET["min_interval"] - 1e-9
+
+
+def test_start_pulses_phase_joint_groups_by_their_delay():
+    pr = PhaseReset(RESET, lambda foot: SQUARE)
+    pulses = Pulses(6)
+    pr.start_pulses(pulses)
+    at = pulses.render([0.1, 0.3, 0.5])
+    assert at[0].tolist() == [2.0, -2.0, -2.0, 2.0, 0, 0]
+    assert at[1].tolist() == [0.0] * 6                  # joint 2's delay with polarity 0
+    assert not at[2].any()
+
+
+# ---------------------------------------------------------------- programs and triggers
+PROGRAM = {"threshold": 4.0, "window": 0.03, "rise": None, "sustained": None,
+           "trigger": "accel_x", "pulse": 2.0, "pulse_duration": 0.05,
+           "patterns": {"stiff": {"sigma_f": 1.0, "sigma_s": 9.0, "factor": 0.5}},
+           "joints": {"LHipPitch": ("stiff", -1, {"alpha_MLR": 7.0}, {"ES": {"theta": 2.5}})},
+           "mirrored_joints": None}
+
+
+def fire_ticks(program, values):
+    trig = Trigger(program, DT)
+    return [k for k, v in enumerate(values) if trig.step(v)]
+
+
+def test_window_mean_trigger_ignores_a_one_tick_impact():
+    assert fire_ticks(PROGRAM, [0, 0, 30, 0, 0, 0, 0]) == [2, 3, 4]   # mean 10 > 4
+    assert fire_ticks(PROGRAM, [0, 0, 10, 0, 0, 0, 0]) == []          # mean 3.3
+    assert fire_ticks(PROGRAM, [0, 5, 5, 5, 5]) == [3, 4]
+
+
+def test_rise_trigger_fires_on_a_jump_within_one_tick():
+    prog = dict(PROGRAM, threshold=1e9, rise=3.0)
+    assert fire_ticks(prog, [0.0, 1.0, 2.0, 5.5, 5.5, 9.0]) == [3, 5]
+    assert fire_ticks(prog, [8.0, 8.0]) == []          # no rise on the first tick
+
+
+def test_sustained_trigger_needs_every_tick_above_its_level():
+    prog = dict(PROGRAM, threshold=1e9, sustained={"level": 2.0, "duration": 0.03})
+    assert fire_ticks(prog, [3, 3, 0, 3, 3, 3, 3]) == [5, 6]
+
+
+def switch_setup(program, enabled=True):
+    spec = fake_spec(sensors={"LHipPitch": {"ES": "angle"}})
+    groups = {"RG": FakeGroup(sigma_f=np.full(6, 1.5), sigma_s=np.full(6, 4.6)),
+              "PF": FakeGroup(alpha_MLR=np.full(6, 4.0)), "SN": FakeGroup(theta=np.zeros(1))}
+    pulses = Pulses(6)
+    pulses.add(0.0, 100.0, np.ones(6))                 # a reset under way
+    alpha = groups["PF"].variables["alpha_MLR"].get_value()
+    ramp = StartupRamp({"ramp": 5.0, "cells": np.ones(6, bool)}, alpha, DT)
+    sw = ProgramSwitch(spec, groups, [(0, spec.joints[0].sensors["ES"])], program, ramp,
+                       pulses, DT, enabled=enabled)
+    return sw, groups, pulses, ramp
+
+
+def test_program_switch_writes_the_program_once_after_the_quiet_start():
+    sw, groups, pulses, ramp = switch_setup(PROGRAM)
+    pushed = reading(accel=np.array([20.0, 0.0, 9.8]))
+    assert not sw.step(pushed, QUIET_START)            # not in the quiet start
+    assert sw.step(pushed, QUIET_START + DT) and sw.switched_at == QUIET_START + DT
+    assert not sw.step(pushed, QUIET_START + 2 * DT)   # once
+    v = {p: {k: x.get_value() for k, x in g.variables.items()} for p, g in groups.items()}
+    assert v["RG"]["sigma_s"].tolist() == [9.0, 9.0] + [4.6] * 4
+    assert v["RG"]["sigma_f"].tolist() == [1.0, 1.0] + [1.5] * 4
+    assert v["PF"]["alpha_MLR"].tolist() == [7.0, 7.0] + [4.0] * 4
+    assert ramp.full.tolist() == [7.0, 7.0] + [4.0] * 4
+    assert v["SN"]["theta"].tolist() == [2.5]
+    # the program's pulse replaces the reset under way: amplitude 2 * 0.5, direction -1
+    assert pulses.render([1.02, 1.1])[0].tolist() == [-1.0, 1.0, 0, 0, 0, 0]
+    assert not pulses.render([1.1]).any()
+    assert sw.mirrored is False
+
+
+def test_program_switch_mirrors_by_load_and_obeys_the_reflex_flag():
+    mirrored = dict(PROGRAM, mirrored_joints={"RHipPitch": PROGRAM["joints"]["LHipPitch"][:3]
+                                              + ({},)})
+    sw, groups, _, _ = switch_setup(mirrored)
+    left_loaded = reading(fsr=np.array([[5.0] * 4, [1.0] * 4]))
+    sw.switch(mirrored, left_loaded, 2.0)
+    assert bool(sw.mirrored) is True
+    assert groups["RG"].variables["sigma_s"].get_value().tolist() == [4.6] * 2 + [9.0] * 2 \
+        + [4.6] * 2
+    off, _, _, _ = switch_setup(PROGRAM, enabled=False)
+    assert not off.step(reading(accel=np.array([20.0, 0.0, 9.8])), 2.0)
+    assert off.switched_at is None
+
+
+# ---------------------------------------------------------------- checks
+def test_network_checks_find_nan_and_a_diverging_membrane():
+    assert network_problem(np.zeros(3), np.zeros(4)) is None
+    assert "non-finite" in network_problem(np.array([0.0, np.nan]), np.zeros(4))
+    assert "non-finite" in network_problem(np.zeros(3), np.array([np.inf, 0.0]))
+    assert "|RG V|" in network_problem(np.zeros(3), np.array([2 * MAX_MEMBRANE, 0.0]))
+
+
+def test_body_checks_find_nan_and_an_exploding_body():
+    first = reading(com=np.zeros(3), base_position=np.zeros(3))
+    assert body_problem(reading(), first, first, DT) is None
+    assert "non-finite" in body_problem(reading(q=np.array([np.nan])), first, first, DT)
+    fast = reading(base_position=np.array([1.0, 0.0, 0.0]))      # 100 m/s
+    assert "exploded" in body_problem(fast, first, first, DT)
+    far = reading(com=np.array([150.0, 0.0, 0.0]), base_position=np.zeros(3))
+    assert "exploded" in body_problem(far, first, first, DT)
+
+
+# ---------------------------------------------------------------- recording
+def test_recorder_stores_the_explicit_arrays_of_each_tick():
+    V = np.zeros(6)
+    rec = Recorder(0.02, DT, 4, 3, {"RG_V": V}, {"control_dt": np.array(DT)})
+    for k in range(rec.capacity + 2):                 # ticks beyond capacity are dropped
+        V[:] = k
+        rec.record(reading(time=k * DT), np.array([k, k, k]), {"RG_V": V})
+    out = rec.arrays()
+    assert len(out["t"]) == rec.capacity == 4
+    assert out["RG_V"][:, 0].tolist() == [0, 1, 2, 3] and out["target"][3].tolist() == [3] * 3
+    assert out["fsr"].shape == (4, 2, 4) and out["contact"].dtype == np.bool_
+    assert out["contact"][0].tolist() == [True, False] and float(out["control_dt"]) == DT
