@@ -13,8 +13,8 @@ import sys
 from mlmp_brian import __version__
 from mlmp_brian.errors import InputError, SimulationFailed
 
-#: subcommand modules (``open_loop`` is ``mlmp open-loop``), in the order ``mlmp --help`` lists them
-COMMANDS = ("cell", "figure", "network", "stand", "walk", "open_loop", "sweep")
+#: subcommand modules (``joint_program`` is ``mlmp joint-program``), in the order ``mlmp --help`` lists them
+COMMANDS = ("cell", "figure", "network", "stand", "walk", "joint_program", "sweep")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,4 +1,4 @@
-"""Open-loop joint programs on the NAO body, without the CPG: what the body can do.
+"""Joint programs: the NAO body driven by functions of time, without the CPG.
 
 A *gait* is a parametrised kinematic walk: sinusoidal hip pitch, a half-wave
 knee lift, hip and ankle roll swaying together, the ankle pitch keeping the
@@ -10,8 +10,10 @@ a 34 N push, at all?" apart from what a CPG makes of it.  A step may also take
 over from a CPG walk (``walk``: the network drives the body up to the step), so
 that "can any fixed step catch this push from this gait?" has an answer too.
 
-The shipped programs (``robot/open_loop.json``) were found by CMA-ES in this
-simulator; ``mlmp open-loop --help`` runs them.
+The shipped programs (``robot/joint_programs.json``) were found by CMA-ES in
+this simulator; ``mlmp joint-program --help`` runs them
+(:mod:`mlmp_brian.experiments.joint_program`).  Not to be confused with the
+CPG "open loop" (``build(open_loop=True)``: the network without the body).
 
 Gait keys (angles in rad, phases relative to the left hip pitch)
 -----------------------------------------------------------------
@@ -56,12 +58,10 @@ Step keys (left leg forward; ``mirror`` steps with the right leg)
 """
 import json
 import math
-import os
-from types import SimpleNamespace
-
-import numpy as np
 
 from mlmp_brian.errors import InputError
+from mlmp_brian.validate import number
+from mlmp_brian.world import WALKING_POSTURE
 
 #: the joints the programs drive, in the order of :func:`gait_targets`
 JOINTS = ("LHipPitch", "RHipPitch", "LKneePitch", "RKneePitch", "LAnklePitch", "RAnklePitch",
@@ -73,13 +73,14 @@ STEP_KEYS = ("delay_s", "hip_fwd", "hip_back", "knee_lift", "lift_s", "knee_land
 #: optional step keys: gains on the torso pitch rate
 RATE_KEYS = ("rate_hip_fwd", "rate_hip_back", "rate_knee", "rate_ankle")
 #: the posture the programs move around: the body's walking posture (hip, knee, ankle pitch)
-HIP, KNEE, ANKLE = -0.4, 0.7, -0.35
+HIP, KNEE, ANKLE = (WALKING_POSTURE["L" + j] for j in ("HipPitch", "KneePitch", "AnklePitch"))
 POSTURE = (HIP, HIP, KNEE, KNEE, ANKLE, ANKLE, 0.0, 0.0, 0.0, 0.0)
 
 
 def programs_path():
+    """The shipped programs file, ``robot/joint_programs.json``."""
     from mlmp_brian.resources import robot_dir
-    return robot_dir() / "open_loop.json"
+    return robot_dir() / "joint_programs.json"
 
 
 def load_program(kind, name, path=None, overrides=None):
@@ -93,7 +94,7 @@ def load_program(kind, name, path=None, overrides=None):
         with open(path) as fh:
             data = json.load(fh)
     except OSError as exc:
-        raise InputError(f"cannot read the open-loop programs ({exc.strerror})",
+        raise InputError(f"cannot read the joint programs ({exc.strerror})",
                          source=path) from None
     except json.JSONDecodeError as exc:
         raise InputError(f"not valid JSON ({exc.msg}, line {exc.lineno})", source=path) from None
@@ -118,12 +119,8 @@ def load_program(kind, name, path=None, overrides=None):
     if missing:
         raise InputError(f"missing keys {missing}", source=path, key=where)
     for key, value in values.items():
-        if isinstance(value, bool) or not isinstance(value, (int, float)) or \
-                not math.isfinite(value):
-            raise InputError(f"expected a finite number, got {value!r}", source=path,
-                             key=f"{where}.{key}")
-    if kind == "gaits" and values["period_s"] <= 0:
-        raise InputError("expected a period > 0 s", source=path, key=f"{where}.period_s")
+        number(value, path, f"{where}.{key}", positive=kind == "gaits" and key == "period_s",
+               unit="s" if key.endswith("_s") else "")
     return values
 
 
@@ -158,126 +155,3 @@ def step_targets(s, since_push, mirror=False, pitch_rate=0.0):
     if mirror:
         q = [q[1], q[0], q[3], q[2], q[5], q[4], -q[6], -q[7], -q[8], -q[9]]
     return q
-
-
-def run(duration, gait=None, step=None, pushes=(), mirror=False, sole_spin=0.02,
-        slope_deg=0.0, progress=None, walk=None, seed=0, by_load=False):
-    """Drive the body open loop; return the gait summary and a time series.
-
-    Parameters
-    ----------
-    duration : float
-        Simulated time (s).
-    gait, step : dict, optional
-        A gait (from the start) and/or a step (from the first push's start +
-        its delay, replacing the gait).  Neither: the robot holds the posture.
-    pushes : sequence of (force N, duration s, start s, direction deg)
-    mirror : bool
-        The step is taken with the right leg.
-    walk : str, path or NetworkSpec, optional
-        A network (name, file or loaded spec): the CPG walks the body (closed
-        loop, no reflex, the network's sole friction; ``seed``) until the step
-        starts, and the step takes over from the state the circuit left.  Joints the step does not drive keep the
-        circuit's last targets.  Needs ``step`` and no ``gait``.
-    by_load : bool
-        The leg whose sole carries less load when the step starts takes the step
-        (``mirror`` is ignored).
-
-    Returns
-    -------
-    summary : dict
-        :func:`analysis.gait.gait_summary` measures plus ``fell``, ``fall_time_s``
-        (and with ``by_load``, ``step_leg``; with ``walk``, ``handover_s``).
-        With ``walk`` the measures cover the time from the handover.
-    series : dict of ndarray
-        ``t``, ``com`` (n, 3), ``torso_rpy`` (n, 3), ``contact`` (n, 2), ``target`` (n, 10).
-    """
-    from mlmp_brian.analysis.gait import gait_summary
-    from mlmp_brian.body import NaoBody
-
-    if not (math.isfinite(duration) and duration > 0):
-        raise InputError(f"duration must be > 0 s, got {duration}", key="--duration")
-    if step is not None and not pushes:
-        raise InputError("a step reacts to a push: give --push", key="--step")
-    if walk is not None and (step is None or gait is not None):
-        raise InputError("a walk by the CPG hands over to a step: give --step and no --gait",
-                         key="--from-walk")
-    t_push = min(p[2] for p in pushes) if pushes else None
-    if walk is not None and t_push + step["delay_s"] >= duration:
-        raise InputError(f"the step starts at {t_push + step['delay_s']:.3f} s, after the "
-                         f"run's {duration} s", key="--duration")
-    rows = {"t": [], "com": [], "torso_rpy": [], "contact": [], "target": []}
-    fell = None
-    extra = {}
-    if walk is None:
-        body = NaoBody(slope_deg=slope_deg, sole_spin=sole_spin)
-        for push in pushes:
-            body.add_push(*push)
-        owner = body
-    else:
-        # the circuit's last tick is the one before the step's first
-        from mlmp_brian.closed_loop import LoopConfig
-        dt = LoopConfig().control_dt
-        until = math.ceil((t_push + step["delay_s"]) / dt - 1e-6) * dt
-        owner, body = _walk_until(walk, until, pushes, seed, slope_deg, progress)
-        fell = owner.fell_at          # the walk fell before the step: no handover
-        extra["handover_s"] = body.time if fell is None else None
-    leg_right = mirror
-    try:
-        n = int(round((duration - body.time) / body.control_dt))
-        s = body.sensors()
-        for _ in range(n if fell is None else 0):
-            t = body.time
-            if step is not None and t >= t_push + step["delay_s"] - 1e-9:
-                if by_load and "step_leg" not in extra:
-                    leg_right = bool(s.fsr[1].sum() < s.fsr[0].sum())
-                    extra["step_leg"] = "right" if leg_right else "left"
-                q = step_targets(step, t - t_push, leg_right, s.gyro[1])
-            elif gait is not None:
-                q = gait_targets(gait, t)
-            else:
-                q = POSTURE
-            body.set_targets((JOINTS, q))
-            body.step()
-            s = body.sensors()
-            for key, value in (("t", s.time), ("com", s.com), ("torso_rpy", s.torso_rpy),
-                               ("contact", s.contact), ("target", q)):
-                rows[key].append(value)
-            if progress is not None:
-                progress(1)
-            if body.fell():
-                fell = s.time
-                break
-    finally:
-        owner.close()
-    end = body.time
-    shapes = {"t": (), "com": (3,), "torso_rpy": (3,), "contact": (2,),
-              "target": (len(JOINTS),)}
-    series = {k: np.asarray(v).reshape((-1,) + shapes[k]) for k, v in rows.items()}
-    summary = gait_summary(series["t"], series["com"], series["torso_rpy"], series["contact"],
-                           slope_deg, fell)
-    summary.update({"fell": fell is not None, "fall_time_s": fell,
-                    "simulated_s": float(series["t"][-1]) if len(series["t"]) else end},
-                   **extra)
-    return summary, series
-
-
-def _walk_until(network, until, pushes, seed, slope_deg, progress=None):
-    """The CPG circuit ``network`` walking the body, reflex off, up to ``until`` s."""
-    from mlmp_brian.closed_loop import ClosedLoop, LoopConfig
-    from mlmp_brian.network import load_network
-
-    spec = load_network(network) if isinstance(network, (str, os.PathLike)) else network
-    loop = ClosedLoop(spec, LoopConfig(
-        duration=until, seed=seed, pushes=list(pushes), reflex=False, slope_deg=slope_deg,
-        stop_after_fall=0.0))
-    try:
-        # ClosedLoop.run reports progress to an object's update(n)
-        failure = loop.run(None if progress is None else SimpleNamespace(update=progress))
-    except BaseException:
-        loop.close()
-        raise
-    if failure is not None:
-        loop.close()
-        raise failure
-    return loop, loop.body
