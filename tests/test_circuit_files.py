@@ -1,0 +1,238 @@
+"""The network-file format: every shipped circuit, loaded with the mirror rule, derived
+ranges and named couplings, is exactly the merged circuit it was at e5e3ad9 (before
+the files were written once per pair); the rules themselves; bad input names file and key."""
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from mlmp_brian.errors import InputError
+from mlmp_brian.network_file import load_network
+from mlmp_brian.resources import networks_dir
+
+REFERENCE = json.loads((Path(__file__).parent / "data" / "merged_circuits_e5e3ad9.json")
+                       .read_text())
+SHIPPED = sorted(p.stem for p in networks_dir().glob("*.toml"))
+
+
+def plain(x):
+    """JSON-like values: quantities as repr, arrays and tuples as lists."""
+    from brian2 import Quantity
+    if isinstance(x, Quantity):
+        return repr(x)
+    if isinstance(x, np.ndarray):
+        return [plain(v) for v in x.tolist()]
+    if isinstance(x, dict):
+        return {str(k): plain(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [plain(v) for v in x]
+    if isinstance(x, (np.floating, np.integer)):
+        return x.item()
+    return x
+
+
+def canonical(spec):
+    """A loaded network as the reference stores it (tests/data, made at e5e3ad9)."""
+    out = {"name": spec.name, "dt": str(spec.dt), "method": spec.method,
+           "models": {p: str(m.path.name) for p, m in spec.models.items()},
+           "parameters": plain(spec.parameters), "joints": [],
+           "couplings": sorted(plain(c) for c in spec.couplings),
+           "reset": plain(spec.reset), "startup": plain(spec.startup),
+           "body": plain(spec.body), "programs": plain(spec.programs)}
+    for j in spec.joints:
+        out["joints"].append({
+            "name": j.name, "weights": plain(j.weights), "M": j.M, "sign": j.sign,
+            "range": list(j.range), "posture": j.posture,
+            "sensors": {r: [s.signal, s.alpha, s.theta, s.value] for r, s in j.sensors.items()},
+            "parameters": plain(j.parameters), "nao": j.nao, "side": j.side, "label": j.label})
+    return json.loads(json.dumps(out))
+
+
+def reference(name):
+    """The reference circuit; its joints' ``extra`` (keys given in the file) as the
+    attributes they default to now."""
+    ref = json.loads(json.dumps(REFERENCE[name]))
+    for j in ref["joints"]:
+        extra = j.pop("extra")
+        j.update(nao=extra.get("nao", [j["name"]]), side=extra.get("side"),
+                 label=extra.get("label", j["name"]))
+    return ref
+
+
+def test_every_reference_circuit_ships():
+    assert sorted(REFERENCE) == SHIPPED
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_shipped_circuit_is_the_merged_circuit_of_e5e3ad9(name):
+    got, ref = canonical(load_network(name)), reference(name)
+    assert set(got) == set(ref)
+    for key in ref:
+        if key != "joints":
+            assert got[key] == ref[key], key
+    assert [j["name"] for j in got["joints"]] == [j["name"] for j in ref["joints"]]
+    for a, b in zip(got["joints"], ref["joints"]):
+        assert a == b, a["name"]                       # floats equal, not close
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_couplings_onto_one_cell_keep_their_order(name):
+    """The RG input of a cell sums its couplings in file order: where a cell gets two
+    (the knee's fast then slow input; the rolls' slow then fast), they come as before."""
+    onto = {}
+    for sj, sr, tj, tr, w, via in load_network(name).couplings:
+        onto.setdefault((tj, tr), []).append(via)
+    two = {k: v for k, v in onto.items() if len(v) > 1}
+    if name in ("nao_walking", "one_joint"):
+        assert two == {}
+        return
+    knee = ["fast", "slow"]
+    roll = ["slow", "fast"]
+    expected = {(f"{s}KneePitch", "RG-E"): knee for s in "LR"}
+    if name in ("nao_walking_long_steps", "nao_walking_push"):
+        expected.update({(f"{s}{j}", "RG-E"): roll for s in "LR" for j in ("HipRoll",
+                                                                          "AnkleRoll")})
+    assert two == expected
+
+
+def test_only_the_flat_circuit_calls_itself_the_default_of_mlmp_walk():
+    from mlmp_brian.scenarios import Scenario
+    claims = [n for n in SHIPPED if "default of `mlmp walk`" in
+              (networks_dir() / f"{n}.toml").read_text()]
+    assert claims == [Scenario.__dataclass_fields__["network"].default]
+
+
+# ------------------------------------------------------------- the rules, on small files
+HEAD = """[network]
+name = "t"
+[populations]
+RG = "rowat_selverston"
+PF = "pattern_formation"
+MN = "motoneuron"
+SN = "sensory"
+JOINT = "joint"
+"""
+
+PAIR = """[joints.HipPitch]
+mirror = true
+table = "table1"
+posture = -0.4
+sensors.ES = { signal = "angle", kind = "extension" }
+sensors.FS = { signal = "angle", kind = "flexion" }
+[joints.KneePitch]
+mirror = true
+table = "table2"
+sign = -1
+posture = 0.7
+nao = ["LKneePitch"]
+right = { posture = 0.6 }
+sensors.ES = { signal = "angle", kind = "extension" }
+sensors.FS = { signal = "angle", kind = "flexion" }
+sensors.AS = { signal = "angle:LHipPitch", alpha = -20.0, theta = -0.6 }
+sensors.GB = { signal = "force_rear:left", alpha = 1.5, theta = 3.0 }
+[coupling]
+hip_to_knee = { source = "LHipPitch:RG-E", target = "LKneePitch:RG-E", weight = 1, mirror = true }
+hips = { source = "LHipPitch:RG-E", target = "RHipPitch:RG-F", weight = 2 }
+"""
+
+
+def write(tmp_path, text, name="net.toml"):
+    path = tmp_path / name
+    path.write_text(text)
+    return path
+
+
+def test_a_mirrored_table_declares_the_left_joint_and_its_mirror_image(tmp_path):
+    spec = load_network(write(tmp_path, HEAD + PAIR))
+    assert spec.joint_names == ["LHipPitch", "RHipPitch", "LKneePitch", "RKneePitch"]
+    lk, rk = spec.joint("LKneePitch"), spec.joint("RKneePitch")
+    assert (lk.side, rk.side, lk.label, rk.label) == ("left", "right", "LK-P", "RK-P")
+    assert (lk.nao, rk.nao) == (["LKneePitch"], ["RKneePitch"])
+    assert spec.joint("RHipPitch").nao == ["RHipPitch"]        # the default: its own name
+    assert rk.sensors["AS"].signal == "angle:RHipPitch"
+    assert rk.sensors["GB"].signal == "force_rear:right"
+    assert lk.sensors["GB"].signal == "force_rear:left"
+    assert (lk.sign, rk.sign, lk.posture, rk.posture) == (-1.0, -1.0, 0.7, 0.6)
+    assert spec.raw["joints"]["RKneePitch"]["posture"] == 0.6   # raw: the expanded tables
+
+
+def test_range_is_the_posture_plus_minus_one_rad_unless_given(tmp_path):
+    spec = load_network(write(tmp_path, HEAD + PAIR))
+    assert spec.joint("LHipPitch").range == (-1.4, 0.6)          # exactly the decimals
+    assert spec.joint("RKneePitch").range == (-0.4, 1.6)         # from the right's posture
+    given = PAIR.replace("posture = -0.4\n", "posture = -0.4\nrange = [-2.0, 1.0]\n")
+    es = load_network(write(tmp_path, HEAD + given)).joint("RHipPitch").sensors["ES"]
+    assert es.theta == -0.5                                      # the middle of the range
+
+
+def test_named_couplings_mirror_merge_and_remove_by_name(tmp_path):
+    base = load_network(write(tmp_path, HEAD + PAIR, "base.toml"))
+    assert base.couplings == [("LHipPitch", "RG-E", "LKneePitch", "RG-E", 1.0, "fast"),
+                              ("RHipPitch", "RG-E", "RKneePitch", "RG-E", 1.0, "fast"),
+                              ("LHipPitch", "RG-E", "RHipPitch", "RG-F", 2.0, "fast")]
+    child = write(tmp_path, '[network]\nextends = "base.toml"\n'
+                            '[coupling.hip_to_knee]\nweight = 0.5\nvia = "slow"\n'
+                            '[coupling.hips]\nremove = true\n'
+                            '[coupling.new]\nsource = "RHipPitch:RG-F"\n'
+                            'target = "LHipPitch:RG-E"\nweight = 3\n', "child.toml")
+    assert load_network(child).couplings == [
+        ("LHipPitch", "RG-E", "LKneePitch", "RG-E", 0.5, "slow"),
+        ("RHipPitch", "RG-E", "RKneePitch", "RG-E", 0.5, "slow"),
+        ("RHipPitch", "RG-F", "LHipPitch", "RG-E", 3.0, "fast")]
+
+
+def test_a_child_overrides_one_side_and_may_remove_a_program(tmp_path):
+    write(tmp_path, HEAD + PAIR + "[programs.p]\nthreshold = 5.0\n", "base.toml")
+    assert set(load_network(tmp_path / "base.toml").programs) == {"p"}
+    child = write(tmp_path, '[network]\nextends = "base.toml"\n'
+                            '[joints.HipPitch.right]\nposture = -0.2\n'
+                            '[joints.KneePitch.left.sensors]\nAS = { theta = -0.5 }\n'
+                            '[programs.p]\nremove = true\n', "child.toml")
+    spec = load_network(child)
+    assert spec.joint("RHipPitch").posture == -0.2 and spec.joint("LHipPitch").posture == -0.4
+    assert spec.joint("LKneePitch").sensors["AS"].theta == -0.5
+    assert spec.joint("RKneePitch").sensors["AS"].theta == -0.6
+    assert spec.programs == {} and "p" not in spec.raw["programs"]
+
+
+@pytest.mark.parametrize("extra, key, words", [
+    # an unknown key in a mirrored joint, at the key as written
+    ("[joints.HipPitch.left]\nstiffness = 1\n", "joints.HipPitch.left.stiffness", "unknown"),
+    ("[joints.KneePitch]\nstiffness = 1\n", "joints.KneePitch.stiffness", "unknown"),
+    # a side that does not exist
+    ("[joints.HipPitch.middle]\nposture = 0\n", "joints.HipPitch.middle", "unknown"),
+    ("[joints.joint]\ntable = 'table1'\nright = { posture = 1 }\n", "joints.joint.right",
+     "one joint"),
+    # a side of a pair declared again by its own name
+    ("[joints.RHipPitch]\ntable = 'table1'\n", "joints.RHipPitch", "[joints.HipPitch.right]"),
+    ("[joints.LKnee]\nmirror = true\ntable = 'table1'\n", "joints.LKnee", "without its side"),
+    # an unknown coupling to remove, a coupling without weight
+    ("[coupling.hip_to_kne]\nremove = true\n", "coupling.hip_to_kne.remove", "hip_to_knee"),
+    ("[coupling.x]\nsource = 'LHipPitch:RG-E'\ntarget = 'LKneePitch:RG-E'\n",
+     "coupling.x.weight", "missing"),
+    # unknown signals are errors at load time
+    ("[joints.HipPitch.sensors]\nXX = { signal = 'torso_yaw', alpha = 1, theta = 0 }\n",
+     "joints.LHipPitch.sensors.XX.signal", "torso_yaw"),
+    ("[joints.HipPitch.sensors]\nXX = { signal = 'force', alpha = 1, theta = 0 }\n",
+     "joints.LHipPitch.sensors.XX.signal", ":left"),
+    ("[joints.HipPitch.sensors]\nXX = { signal = 'angle:LElbow', kind = 'extension' }\n",
+     "joints.LHipPitch.sensors.XX.signal", "LElbow"),
+    ("[programs.p]\nremove = true\n", "programs.p.remove", "no programs entry"),
+])
+def test_bad_input_is_one_error_naming_file_and_key(tmp_path, extra, key, words):
+    write(tmp_path, HEAD + PAIR, "base.toml")
+    child = write(tmp_path, '[network]\nextends = "base.toml"\n' + extra, "child.toml")
+    with pytest.raises(InputError) as err:
+        load_network(child)
+    assert err.value.source == str(child) and err.value.key == key, str(err.value)
+    assert words is None or words in err.value.message
+
+
+def test_the_old_coupling_list_still_replaces_the_base_couplings(tmp_path):
+    write(tmp_path, HEAD + PAIR, "base.toml")
+    child = write(tmp_path, '[network]\nextends = "base.toml"\n[[coupling]]\n'
+                            'source = "RHipPitch:RG-E"\ntarget = "LHipPitch:RG-F"\nweight = 1\n',
+                  "child.toml")
+    assert load_network(child).couplings == [("RHipPitch", "RG-E", "LHipPitch", "RG-F", 1.0,
+                                              "fast")]
