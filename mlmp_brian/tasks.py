@@ -30,7 +30,7 @@ def _number(value, source, key, positive=True):
 
 def _check_override(network, key, value, source):
     """``--set KEY=VALUE`` on ``network``; an error names the sweep file and ``vary.KEY``."""
-    from mlmp_brian.closed_loop import expand_key
+    from mlmp_brian.network_file import expand_key
     from mlmp_brian.network import load_network
     spec = load_network(network)   # a problem of the network file itself names that file
     try:   # the walk's --set also takes keys that name several joints at once
@@ -214,7 +214,7 @@ class WalkTask:
     isolation = "worker"
 
     def check_base(self, base, source):
-        from mlmp_brian.commands.stand import parse_push
+        from mlmp_brian.perturbations import parse_push
         check_keys(base, self.base_keys, source, "base")
         if not isinstance(base.get("scenario"), str):
             raise InputError("a walk sweep names its scenario: scenario = 'NAME'", source,

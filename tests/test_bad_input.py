@@ -1,6 +1,7 @@
 """Bad input: one clear message naming the file and the key or line, exit status 2."""
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -113,6 +114,46 @@ def test_cell_unknown_parameter_and_wrong_unit(mlmp):
                 "unknown parameter")
     check_error(mlmp("cell", "--param", "tau_m=5 mV", "--duration", "1"), "tau_m", "second")
     check_error(mlmp("cell", "--pulse", "1:0.5:1", "--duration", "1"), "--pulse")
+
+
+def test_cell_time_constant_zero_is_one_line_and_writes_nothing(tmp_path, mlmp):
+    """tau_m = 0 would divide by zero inside Brian2 (a traceback, exit 1)."""
+    out = tmp_path / "t.csv"
+    msg = check_error(mlmp("cell", "--param", "tau_m=0", "--duration", "2", "--out", str(out)),
+                      "--param", "tau_m", "time constant > 0 s")
+    assert msg == "mlmp cell: error: --param: tau_m: expected a time constant > 0 s, got 0 s"
+    check_error(mlmp("cell", "--param", "tau_s=-5 ms", "--duration", "2"), "tau_s", "> 0 s")
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("command", [
+    ["walk", "--duration", "1", "--out", "/proc/x"],
+    ["walk", "--duration", "1", "--out", "/proc"],
+    ["cell", "--duration", "2", "--out", "/proc/x/t.csv"],
+])
+def test_output_that_cannot_be_written_is_one_line_before_any_run(command, mlmp):
+    """An --out that cannot be created or written is found before the simulation
+    (FileNotFoundError after the run, exit 1, before)."""
+    t0 = time.perf_counter()
+    check_error(mlmp(*command), "--out", "expected a folder that can be created and written")
+    assert time.perf_counter() - t0 < 10     # no walk ran
+    assert not Path("/proc/x").exists()
+
+
+def test_output_folder_leaves_nothing_behind_when_it_fails(tmp_path):
+    """Folders made for an --out that then cannot be used are removed again."""
+    from mlmp_brian.errors import InputError
+    from mlmp_brian.provenance import output_file, output_folder
+    (tmp_path / "file").write_text("x")
+    with pytest.raises(InputError, match="--out: .*exists and is not a folder"):
+        output_folder(tmp_path / "file")
+    with pytest.raises(InputError, match="--out: cannot create"):
+        output_folder(tmp_path / "file" / "a" / "b")
+    with pytest.raises(InputError, match="is a folder; expected a file name"):
+        output_file(tmp_path)
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+    made = output_folder(tmp_path / "new" / "deep")
+    assert made.is_dir()
 
 
 def test_exit_status_2_from_the_console_command():

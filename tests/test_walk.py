@@ -103,6 +103,29 @@ def test_coupling_moves_raw_values_both_ways(short_walk):
     assert "LHipYawPitch" not in targets and "RHipYawPitch" not in targets
 
 
+def test_walk_library_call_returns_the_summary_the_command_writes(tmp_path, capsys):
+    """run_walk in this process gives the summary.json of ``mlmp walk`` with the same
+    options (wall-clock fields aside), and writes it itself."""
+    from mlmp_brian.experiments.walk import WalkOptions, run_walk
+    options = WalkOptions(scenario="flat", duration=1.5, seed=2,
+                          settings=[("*AnklePitch.PF.theta_MLR", "0.05")])
+    summary = run_walk(options, tmp_path / "lib")
+    rc, out, written = _walk(tmp_path, "--duration", "1.5", "--seed", "2",
+                             "--set", "*AnklePitch.PF.theta_MLR=0.05", name="cli")
+    assert rc == 0
+    lib = json.loads((tmp_path / "lib" / "summary.json").read_text())
+    assert lib == json.loads(json.dumps(summary))
+    clock = ("wall_s", "real_time_factor")
+    assert {k: v for k, v in lib.items() if k not in clock} == \
+        {k: v for k, v in written.items() if k not in clock}
+    assert summary["settings"] == {"LAnklePitch.PF.theta_MLR": "0.05",
+                                   "RAnklePitch.PF.theta_MLR": "0.05"}
+    assert summary["simulated_s"] == pytest.approx(1.5, abs=0.02)
+    assert "extra_compile_args" in summary["compiler"]   # the flags the code was built with
+    assert sorted(p.name for p in (tmp_path / "lib").iterdir()) == \
+        sorted(p.name for p in out.iterdir())
+
+
 def test_gyrometer_signals_feed_sensory_neurons(tmp_path, capsys):
     """A sensory neuron may read the torso's roll rate; an unknown signal exits 2."""
     net = tmp_path / "roll_rate.toml"

@@ -81,7 +81,7 @@ class WalkOptions:
 
 def _expand_settings(pairs, spec):
     """``[(KEY, VALUE)]`` -> ``{key: value text}`` with glob joints expanded, in order."""
-    from mlmp_brian.closed_loop import expand_key
+    from mlmp_brian.network_file import expand_key
     out = {}
     for key, value in pairs:
         for k in expand_key(spec, str(key).strip()):
@@ -91,7 +91,7 @@ def _expand_settings(pairs, spec):
 
 def _override_scenario(sc, options):
     """Apply the options that replace a scenario's defaults (checked: InputError)."""
-    from mlmp_brian.commands.stand import parse_push
+    from mlmp_brian.perturbations import parse_push
     if options.duration is not None:
         if not (math.isfinite(options.duration) and options.duration > 0):
             raise InputError(f"duration must be > 0 s, got {options.duration}", key="--duration")
