@@ -9,8 +9,9 @@ import pytest
 
 from mlmp_brian import nao_model
 from mlmp_brian.body import NaoBody, TargetClipped, WALKING_POSTURE
-from mlmp_brian.geometry import convex_hull
 from mlmp_brian.errors import InputError
+from mlmp_brian.geometry import point_in_polygon
+from mlmp_brian.perturbations import parse_push
 
 
 @pytest.fixture(scope="module")
@@ -140,15 +141,64 @@ def test_stands_10s_in_walking_posture(stand10):
     assert abs(np.linalg.norm(last.accel) - 9.81) < 0.05
     assert np.abs(last.gyro).max() < 0.01
     # the CoM projection lies inside the support polygon of the two soles
-    assert _inside(last.com_projection, last.support_polygon)
+    assert point_in_polygon(last.com_projection, last.support_polygon)
     left, right = stand10["hyp"]
     assert abs(left - right) < 1e-3
 
 
-def _inside(point, polygon):
-    edges = np.roll(polygon, -1, axis=0) - polygon
-    rel = point - polygon
-    return bool(np.all(edges[:, 0] * rel[:, 1] - edges[:, 1] * rel[:, 0] >= 0))
+def _area(poly):
+    x, y = poly[:, 0], poly[:, 1]
+    return 0.5 * float(np.sum(x * np.roll(y, -1) - np.roll(x, -1) * y))
+
+
+def test_foot_polygons_are_the_soles_on_the_ground():
+    """Standing flat, each foot polygon is its sole's rectangle (counter-clockwise,
+    area length x width), the left one left of the right one, the two together
+    holding every contact point of the support polygon, and neither holding the
+    CoM, which stands between the feet."""
+    with NaoBody() as body:
+        for _ in range(50):
+            body.step()
+        s = body.sensors()
+        polys = [body.foot_polygon(0), body.foot_polygon(1)]
+        for poly in polys:
+            assert poly.shape == (4, 2)
+            assert _area(poly) == pytest.approx(nao_model.SOLE_LENGTH * nao_model.SOLE_WIDTH,
+                                                rel=1e-3)
+        assert polys[0][:, 1].min() > polys[1][:, 1].max()
+        for pt in s.support_polygon:
+            assert any(point_in_polygon(pt + 1e-4 * (poly.mean(axis=0) - pt), poly)
+                       for poly in polys)
+        assert not any(point_in_polygon(s.com_projection, poly) for poly in polys)
+        # the outline follows the foot: lift the left leg's knee and its sole moves
+        body.set_targets({"LHipPitch": -0.9, "LKneePitch": 1.4})
+        for _ in range(20):
+            body.step()
+        assert not np.allclose(body.foot_polygon(0), polys[0], atol=1e-3)
+        with pytest.raises(InputError, match="foot"):
+            body.foot_polygon(2)
+
+
+def test_parse_push_reads_the_option_and_rejects_bad_text():
+    assert parse_push("34:0.1:1") == (34.0, 0.1, 1.0, 0.0)
+    assert parse_push("10:0.2:3:90") == (10.0, 0.2, 3.0, 90.0)
+    for bad in ("34:0.1", "1:2:3:4:5", "a:0.1:1", "nan:0.1:1"):
+        with pytest.raises(InputError, match="--push"):
+            parse_push(bad)
+
+
+def test_pushes_and_balls_in_the_past_or_without_force_are_errors():
+    with NaoBody() as body:
+        for _ in range(10):
+            body.step()
+        with pytest.raises(InputError, match="before the current time"):
+            body.add_push(10.0, 0.1, 0.05)
+        with pytest.raises(InputError, match="duration > 0"):
+            body.add_push(10.0, 0.0, 1.0)
+        with pytest.raises(InputError, match="before the current time"):
+            body.throw_ball(0.5, 3.0, 0.05)
+        with pytest.raises(InputError, match="mass, speed"):
+            body.throw_ball(0.0, 3.0, 1.0)
 
 
 def test_walking_posture_is_held():
@@ -270,11 +320,6 @@ def test_bad_urdf_path(tmp_path):
     broken.write_text("<robot name='x'><link name='a'>", encoding="utf-8")
     with pytest.raises(InputError, match="cannot load"):
         NaoBody(urdf=broken)
-
-
-def test_convex_hull():
-    hull = convex_hull([[0, 0], [1, 0], [1, 1], [0, 1], [0.5, 0.5]])
-    assert len(hull) == 4 and not any(np.allclose(v, [0.5, 0.5]) for v in hull)
 
 
 def test_stand_command_writes_summary(tmp_path):
