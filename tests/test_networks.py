@@ -149,10 +149,11 @@ def test_body_start_network_places_the_robot_in_the_network_posture(tmp_path):
     """[body] start = "network": the first recorded joint angles are the network's
     postures (here a knee bent 0.2 rad more), not the body's default walking posture."""
     import numpy as np
-    text = (networks_dir() / "nao_walking.toml").read_text()
-    head, knee = text.split("[joints.LKneePitch]\n", 1)
-    assert "\nposture = 0.7\n" in knee.split("[joints.RKneePitch]")[0]
-    text = head + "[joints.LKneePitch]\n" + knee.replace("\nposture = 0.7\n", "\nposture = 0.9\n", 1)
+    from mlmp_brian.network import load_network
+    # nao_walking with the left knee's posture 0.2 rad more (a file that extends it)
+    text = ('[network]\nextends = "nao_walking"\n'
+            '[joints.KneePitch.left]\nposture = 0.9\n')
+    assert load_network("nao_walking").joint("LKneePitch").posture == 0.7
     knees = {}
     for start in ("default", "network"):
         path = tmp_path / f"{start}.toml"
@@ -181,7 +182,8 @@ def test_mirrored_ankle_pf_walks_exactly_like_the_plain_one(tmp_path):
 
     import numpy as np
 
-    net = (networks_dir() / "nao_walking_quarter.toml").read_text()
+    from mlmp_brian.network import load_network
+
     table = (networks_dir() / "tables" / "ankle_pitch_walk.toml").read_text()
     flipped = []
     for line in table.splitlines():
@@ -191,13 +193,12 @@ def test_mirrored_ankle_pf_walks_exactly_like_the_plain_one(tmp_path):
         flipped.append(line)
     (tmp_path / "tables").mkdir()
     (tmp_path / "tables" / "mirrored.toml").write_text("\n".join(flipped) + "\n")
-    alpha = re.search(r'table = "ankle_pitch_walk".*?parameters.PF = \{ alpha = ([\d.]+) \}',
-                      net, re.S).group(1)
-    mirrored = net.replace('table = "ankle_pitch_walk"', 'table = "mirrored"').replace(
-        f"parameters.PF = {{ alpha = {alpha} }}",
-        f"parameters.PF = {{ alpha = {alpha}, alpha_MLR = -1 }}")
-    assert mirrored.count("alpha_MLR = -1") == 2
-    (tmp_path / "mirrored.toml").write_text(mirrored)
+    # the quarter circuit with both ankles' PF in the mirrored form
+    (tmp_path / "mirrored.toml").write_text(
+        '[network]\nextends = "nao_walking_quarter"\n[joints.AnklePitch]\n'
+        'table = "mirrored"\nparameters.PF = { alpha_MLR = -1 }\n')
+    mirrored = load_network(tmp_path / "mirrored.toml")
+    assert [j.parameters["PF"].get("alpha_MLR") for j in mirrored.joints].count(-1) == 2
     targets = {}
     for name, network in (("plain", "nao_walking_quarter"),
                           ("mirrored", str(tmp_path / "mirrored.toml"))):
@@ -213,8 +214,8 @@ def test_extends_lays_the_file_over_its_base(tmp_path):
     from mlmp_brian.network import load_network
     (tmp_path / "child.toml").write_text(
         '[network]\nname = "child"\nextends = "nao_walking_quarter"\n'
-        '[joints.LAnklePitch]\nposture = -0.3\n'
-        '[joints.LAnklePitch.sensors]\nGB = { theta = 9.0 }\n')
+        '[joints.AnklePitch.left]\nposture = -0.3\n'
+        '[joints.AnklePitch.left.sensors]\nGB = { theta = 9.0 }\n')
     base = load_network("nao_walking_quarter")
     child = load_network(tmp_path / "child.toml")
     assert child.name == "child" and "extends" not in child.raw["network"]
