@@ -160,6 +160,60 @@ class Joint:
     axis: tuple
 
 
+def _arm(side, s):
+    """The links and joints of one arm (``side`` "L" or "R", ``s`` +1 left, -1 right)."""
+    links = {
+        side + "Shoulder": (LINK_MASSES["Shoulder"], Shape("sphere", (0.025,))),
+        side + "Bicep": (LINK_MASSES["Bicep"], Shape(
+            "cylinder", (0.025, 0.090), (UPPER_ARM_LENGTH / 2, s * ELBOW_OFFSET_Y / 2, 0.0), "x")),
+        side + "Elbow": (LINK_MASSES["Elbow"], Shape("sphere", (0.020,))),
+        side + "ForeArm": (LINK_MASSES["ForeArm"], Shape(
+            "cylinder", (0.020, LOWER_ARM_LENGTH), (LOWER_ARM_LENGTH / 2, 0.0, 0.0), "x")),
+        side + "Hand": (LINK_MASSES["Hand"], Shape(
+            "box", (0.070, 0.040, 0.035), (HAND_OFFSET_X * 0.6, 0.0, -HAND_OFFSET_Z / 2))),
+    }
+    joints = [
+        Joint(side + "ShoulderPitch", "torso", side + "Shoulder",
+              (0.0, s * SHOULDER_OFFSET_Y, SHOULDER_OFFSET_Z), (0, 1, 0)),
+        Joint(side + "ShoulderRoll", side + "Shoulder", side + "Bicep", (0.0, 0.0, 0.0), (0, 0, 1)),
+        Joint(side + "ElbowYaw", side + "Bicep", side + "Elbow",
+              (UPPER_ARM_LENGTH, s * ELBOW_OFFSET_Y, 0.0), (1, 0, 0)),
+        Joint(side + "ElbowRoll", side + "Elbow", side + "ForeArm", (0.0, 0.0, 0.0), (0, 0, 1)),
+        Joint(side + "WristYaw", side + "ForeArm", side + "Hand",
+              (LOWER_ARM_LENGTH, 0.0, 0.0), (1, 0, 0)),
+    ]
+    return links, joints
+
+
+def _leg(side, s):
+    """The links and joints of one leg (``side`` "L" or "R", ``s`` +1 left, -1 right)."""
+    links = {
+        side + "Pelvis": (LINK_MASSES["Pelvis"], Shape("sphere", (0.020,))),
+        side + "Hip": (LINK_MASSES["Hip"], Shape("box", (0.050, 0.040, 0.040))),
+        side + "Thigh": (LINK_MASSES["Thigh"], Shape(
+            "cylinder", (0.035, THIGH_LENGTH), (0.0, 0.0, -THIGH_LENGTH / 2))),
+        side + "Tibia": (LINK_MASSES["Tibia"], Shape(
+            "cylinder", (0.030, TIBIA_LENGTH), (0.0, 0.0, -TIBIA_LENGTH / 2))),
+        side + "AnklePitch": (LINK_MASSES["AnklePitch"], Shape("box", (0.040, 0.040, 0.040))),
+        side + "Foot": (LINK_MASSES["Foot"], Shape(
+            "box", (SOLE_LENGTH, SOLE_WIDTH, SOLE_THICKNESS),
+            (SOLE_CENTER_X, s * SOLE_CENTER_Y, -FOOT_HEIGHT + SOLE_THICKNESS / 2))),
+    }
+    joints = [
+        # mirrored 45-degree axes: equal L/R angles give a mirror-symmetric motion
+        Joint(side + "HipYawPitch", "torso", side + "Pelvis",
+              (0.0, s * HIP_OFFSET_Y, -HIP_OFFSET_Z), (0, _SQRT_HALF, -s * _SQRT_HALF)),
+        Joint(side + "HipRoll", side + "Pelvis", side + "Hip", (0.0, 0.0, 0.0), (1, 0, 0)),
+        Joint(side + "HipPitch", side + "Hip", side + "Thigh", (0.0, 0.0, 0.0), (0, 1, 0)),
+        Joint(side + "KneePitch", side + "Thigh", side + "Tibia",
+              (0.0, 0.0, -THIGH_LENGTH), (0, 1, 0)),
+        Joint(side + "AnklePitch", side + "Tibia", side + "AnklePitch",
+              (0.0, 0.0, -TIBIA_LENGTH), (0, 1, 0)),
+        Joint(side + "AnkleRoll", side + "AnklePitch", side + "Foot", (0.0, 0.0, 0.0), (1, 0, 0)),
+    ]
+    return links, joints
+
+
 def _links_and_joints():
     """The kinematic tree: (links {name: (mass, Shape)}, joints in model order)."""
     links = {
@@ -171,52 +225,12 @@ def _links_and_joints():
         Joint("HeadYaw", "torso", "Neck", (0.0, 0.0, NECK_OFFSET_Z), (0, 0, 1)),
         Joint("HeadPitch", "Neck", "Head", (0.0, 0.0, 0.0), (0, 1, 0)),
     ]
-    for side, s in (("L", 1.0), ("R", -1.0)):
-        links.update({
-            side + "Shoulder": (LINK_MASSES["Shoulder"], Shape("sphere", (0.025,))),
-            side + "Bicep": (LINK_MASSES["Bicep"], Shape(
-                "cylinder", (0.025, 0.090), (UPPER_ARM_LENGTH / 2, s * ELBOW_OFFSET_Y / 2, 0.0), "x")),
-            side + "Elbow": (LINK_MASSES["Elbow"], Shape("sphere", (0.020,))),
-            side + "ForeArm": (LINK_MASSES["ForeArm"], Shape(
-                "cylinder", (0.020, LOWER_ARM_LENGTH), (LOWER_ARM_LENGTH / 2, 0.0, 0.0), "x")),
-            side + "Hand": (LINK_MASSES["Hand"], Shape(
-                "box", (0.070, 0.040, 0.035), (HAND_OFFSET_X * 0.6, 0.0, -HAND_OFFSET_Z / 2))),
-        })
-        joints += [
-            Joint(side + "ShoulderPitch", "torso", side + "Shoulder",
-                  (0.0, s * SHOULDER_OFFSET_Y, SHOULDER_OFFSET_Z), (0, 1, 0)),
-            Joint(side + "ShoulderRoll", side + "Shoulder", side + "Bicep", (0.0, 0.0, 0.0), (0, 0, 1)),
-            Joint(side + "ElbowYaw", side + "Bicep", side + "Elbow",
-                  (UPPER_ARM_LENGTH, s * ELBOW_OFFSET_Y, 0.0), (1, 0, 0)),
-            Joint(side + "ElbowRoll", side + "Elbow", side + "ForeArm", (0.0, 0.0, 0.0), (0, 0, 1)),
-            Joint(side + "WristYaw", side + "ForeArm", side + "Hand",
-                  (LOWER_ARM_LENGTH, 0.0, 0.0), (1, 0, 0)),
-        ]
-    for side, s in (("L", 1.0), ("R", -1.0)):
-        links.update({
-            side + "Pelvis": (LINK_MASSES["Pelvis"], Shape("sphere", (0.020,))),
-            side + "Hip": (LINK_MASSES["Hip"], Shape("box", (0.050, 0.040, 0.040))),
-            side + "Thigh": (LINK_MASSES["Thigh"], Shape(
-                "cylinder", (0.035, THIGH_LENGTH), (0.0, 0.0, -THIGH_LENGTH / 2))),
-            side + "Tibia": (LINK_MASSES["Tibia"], Shape(
-                "cylinder", (0.030, TIBIA_LENGTH), (0.0, 0.0, -TIBIA_LENGTH / 2))),
-            side + "AnklePitch": (LINK_MASSES["AnklePitch"], Shape("box", (0.040, 0.040, 0.040))),
-            side + "Foot": (LINK_MASSES["Foot"], Shape(
-                "box", (SOLE_LENGTH, SOLE_WIDTH, SOLE_THICKNESS),
-                (SOLE_CENTER_X, s * SOLE_CENTER_Y, -FOOT_HEIGHT + SOLE_THICKNESS / 2))),
-        })
-        joints += [
-            # mirrored 45-degree axes: equal L/R angles give a mirror-symmetric motion
-            Joint(side + "HipYawPitch", "torso", side + "Pelvis",
-                  (0.0, s * HIP_OFFSET_Y, -HIP_OFFSET_Z), (0, _SQRT_HALF, -s * _SQRT_HALF)),
-            Joint(side + "HipRoll", side + "Pelvis", side + "Hip", (0.0, 0.0, 0.0), (1, 0, 0)),
-            Joint(side + "HipPitch", side + "Hip", side + "Thigh", (0.0, 0.0, 0.0), (0, 1, 0)),
-            Joint(side + "KneePitch", side + "Thigh", side + "Tibia",
-                  (0.0, 0.0, -THIGH_LENGTH), (0, 1, 0)),
-            Joint(side + "AnklePitch", side + "Tibia", side + "AnklePitch",
-                  (0.0, 0.0, -TIBIA_LENGTH), (0, 1, 0)),
-            Joint(side + "AnkleRoll", side + "AnklePitch", side + "Foot", (0.0, 0.0, 0.0), (1, 0, 0)),
-        ]
+    # links in the order of the URDF: head, both arms, then both legs
+    for limb in (_arm, _leg):
+        for side, s in (("L", 1.0), ("R", -1.0)):
+            more_links, more_joints = limb(side, s)
+            links.update(more_links)
+            joints += more_joints
     # model order: head, left arm, right arm, left leg, right leg
     order = ["HeadYaw", "HeadPitch"]
     order += [s + j for s in "LR" for j in ("ShoulderPitch", "ShoulderRoll", "ElbowYaw",

@@ -34,7 +34,7 @@ def simulate(duration, slope=0.0, friction=1.0, pushes=(), video_dir=None, frame
     series : ndarray, shape (ticks, 8)
         time (s), CoM x y z (m), left and right FSR sums (N), torso roll and pitch (rad).
     """
-    from mlmp_brian.body import GRAVITY, NaoBody
+    from mlmp_brian.body import NaoBody
 
     if not (math.isfinite(duration) and duration > 0):
         raise InputError(f"duration must be > 0 s, got {duration}", key="--duration")
@@ -58,27 +58,34 @@ def simulate(duration, slope=0.0, friction=1.0, pushes=(), video_dir=None, frame
             if fell_at is None and body.fell():
                 fell_at = s.time
         series = np.array(rows)
-        com = series[:, 1:4]
-        weight = body.total_mass() * GRAVITY
-        # the FSRs measure the force along the sole normal: weight * cos(slope) when standing
-        vertical = series[:, 4:6].sum(axis=1) / math.cos(math.radians(slope))
-        summary = {
-            "total_mass_kg": body.total_mass(),
-            "weight_n": weight,
-            "fell": fell_at is not None,
-            "fell_at_s": fell_at,
-            "com_drift_m": float(np.max(np.linalg.norm(com - first.com, axis=1))),
-            "com_final_displacement_m": (com[-1] - first.com).tolist(),
-            "mean_vertical_foot_force_n": float(vertical.mean()),
-            "foot_force_over_weight": float(vertical.mean() / weight),
-            "duration_s": body.time,
-            "physics_dt_s": body.physics_dt,
-            "control_dt_s": body.control_dt,
-        }
+        summary = _summary(body, series, first.com, fell_at, slope)
         if cam is not None:
             cam.write_video(video_dir / "stand.mp4", fps=1.0 / (frame_every * body.control_dt))
             cam.snapshot(video_dir / "stand_snapshot.png")
         return summary, series
+
+
+def _summary(body, series, com0, fell_at, slope):
+    """The stand's measures from its series (see :func:`simulate`); ``com0`` the first CoM (m)."""
+    from mlmp_brian.body import GRAVITY
+
+    com = series[:, 1:4]
+    weight = body.total_mass() * GRAVITY
+    # the FSRs measure the force along the sole normal: weight * cos(slope) when standing
+    vertical = series[:, 4:6].sum(axis=1) / math.cos(math.radians(slope))
+    return {
+        "total_mass_kg": body.total_mass(),
+        "weight_n": weight,
+        "fell": fell_at is not None,
+        "fell_at_s": fell_at,
+        "com_drift_m": float(np.max(np.linalg.norm(com - com0, axis=1))),
+        "com_final_displacement_m": (com[-1] - com0).tolist(),
+        "mean_vertical_foot_force_n": float(vertical.mean()),
+        "foot_force_over_weight": float(vertical.mean() / weight),
+        "duration_s": body.time,
+        "physics_dt_s": body.physics_dt,
+        "control_dt_s": body.control_dt,
+    }
 
 
 def plot(series, path, title):
