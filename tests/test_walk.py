@@ -130,7 +130,7 @@ def test_gyrometer_signals_feed_sensory_neurons(tmp_path, capsys):
     """A sensory neuron may read the torso's roll rate; an unknown signal exits 2."""
     net = tmp_path / "roll_rate.toml"
     net.write_text('[network]\nname = "roll_rate"\nextends = "nao_walking_long_steps"\n'
-                   '[joints.RAnklePitch.sensors]\n'
+                   '[joints.AnklePitch.right.sensors]\n'
                    'VF = { signal = "torso_roll_rate", alpha = 1.0, theta = 0.0 }\n')
     rc, out, s = _walk(tmp_path, "--network", str(net), "--duration", "1")
     assert rc == 0
@@ -316,8 +316,7 @@ def test_flat_circuit_falls_without_its_pitch_rate_damping(tmp_path):
     (tmp_path / "tables" / "undamped.toml").write_text(undamped)
     net = tmp_path / "undamped.toml"
     net.write_text('[network]\nname = "undamped"\nextends = "nao_walking_long_steps"\n'
-                   '[joints.LAnklePitch]\ntable = "undamped"\n'
-                   '[joints.RAnklePitch]\ntable = "undamped"\n')
+                   '[joints.AnklePitch]\ntable = "undamped"\n')   # both sides
     rc, _, s = _walk(tmp_path, "--network", str(net), "--duration", "30")
     assert rc == 0 and s["fell"]
 
