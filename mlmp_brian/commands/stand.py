@@ -4,9 +4,6 @@ The experiment is :func:`mlmp_brian.experiments.stand.run`; it writes
 ``DIR/summary.json``, ``DIR/stand.png`` and, with ``--video``, ``DIR/stand.mp4``
 and ``DIR/stand_snapshot.png``.
 """
-# parse_push lives in mlmp_brian.perturbations; kept importable from here until
-# every caller imports it from there
-from mlmp_brian.perturbations import parse_push  # noqa: F401
 
 
 def register(subparsers):
@@ -29,6 +26,7 @@ def register(subparsers):
 
 def run(args):
     from mlmp_brian.experiments import stand
+    from mlmp_brian.perturbations import parse_push
     from mlmp_brian.provenance import dumps_line
 
     pushes = [parse_push(x) for x in args.push]
