@@ -64,7 +64,7 @@ def draw(spec, path, title=None):
         ax.text(x, y, role.replace("-", "\n") if side else role, ha="center", va="center",
                 fontsize=6.5, color="w", zorder=3, weight="bold")
     for k, j in enumerate(spec.joints):
-        ax.text(3.0 * k + 0.6, 3.65, j.extra.get("label", j.name), ha="center", fontsize=9)
+        ax.text(3.0 * k + 0.6, 3.65, j.label, ha="center", fontsize=9)
         ax.text(3.0 * k + 0.6, -1.25, j.table, ha="center", fontsize=7, color="0.4")
     ax.set_title(title or f"{spec.name}: {spec.description}", fontsize=10)
     ax.set_xlim(-1.0, 3.0 * J - 0.4)
@@ -90,9 +90,12 @@ def describe(spec):
     for j in spec.joints:
         sens = ", ".join(f"{r}<-{s.signal}" for r, s in j.sensors.items()) or "none"
         lines.append(f"  {j.name}: table {j.table}, M={j.M:g}, sign={j.sign:+g}, "
-                     f"posture={j.posture:g}, sensors: {sens}")
+                     f"posture={j.posture:g}, range=[{j.range[0]:g}, {j.range[1]:g}], "
+                     f"sensors: {sens}")
     n_syn = sum(len(t) for j in spec.joints for t in j.weights.values())
-    lines.append(f"synapses: {n_syn} within joints, {len(spec.couplings)} couplings")
+    lines.append(f"synapses: {n_syn} within joints, {len(spec.couplings)} couplings:")
+    for sj, sr, tj, tr, w, via in spec.couplings:
+        lines.append(f"  {sj}:{sr} -> {tj}:{tr} {w:g} ({via})")
     return "\n".join(lines)
 
 

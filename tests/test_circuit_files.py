@@ -236,3 +236,15 @@ def test_the_old_coupling_list_still_replaces_the_base_couplings(tmp_path):
                   "child.toml")
     assert load_network(child).couplings == [("RHipPitch", "RG-E", "LHipPitch", "RG-F", 1.0,
                                               "fast")]
+
+
+def test_network_check_resolved_prints_the_expanded_circuit(capsys):
+    from mlmp_brian.cli import main
+    assert main(["network", "check", "nao_walking_push", "--resolved"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    spec = load_network("nao_walking_push")
+    assert list(data["joints"]) == spec.joint_names
+    assert [tuple(data["joints"][j.name]["range"]) for j in spec.joints] == \
+        [j.range for j in spec.joints]
+    assert len(data["coupling"]) == len(spec.couplings) == 20
+    assert "extends" not in data["network"]

@@ -5,6 +5,7 @@ _EPILOG = """\
 examples:
   mlmp network list
   mlmp network check networks/one_joint.toml
+  mlmp network check nao_walking_push --resolved > push.json
   mlmp network draw one_joint --out one_joint.png
 A NAME without a path is a shipped network (see 'mlmp network list').
 """
@@ -21,6 +22,10 @@ def register(sub):
     p.add_argument("--out", default=None, help="image to write with 'draw' (.png or .svg)")
     p.add_argument("--build", action="store_true",
                    help="with 'check': also build the Brian2 objects")
+    p.add_argument("--resolved", action="store_true",
+                   help="with 'check': print the circuit as the builder reads it, as JSON: "
+                        "'extends' merged, mirrored pairs and named couplings expanded, "
+                        "every joint's range filled in (docs/network-file.md)")
     p.set_defaults(func=run)
 
 
@@ -34,7 +39,7 @@ def run(args):
     spec = load_network(args.network)
     if args.action == "check":
         from mlmp_brian.diagram import describe
-        print(describe(spec))
+        print(resolved(spec) if args.resolved else describe(spec))
         if args.build:
             from mlmp_brian import engine
             from brian2 import Network
@@ -49,3 +54,14 @@ def run(args):
     draw(spec, out)
     print(out)
     return 0
+
+
+def resolved(spec):
+    """The network's tables after ``extends``, the mirror rule and named couplings, as
+    JSON text; each joint with the range it is built with (given or derived)."""
+    import copy
+    import json
+    data = copy.deepcopy(spec.raw)
+    for j in spec.joints:
+        data["joints"][j.name]["range"] = list(j.range)
+    return json.dumps(data, indent=1)
