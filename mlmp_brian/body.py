@@ -59,7 +59,7 @@ from mlmp_brian.sensors import Sensors, fsr_distribution, fsr_reading, sole_load
 from mlmp_brian.servos import SERVO_TIME_CONSTANT, Servos, TargetClipped
 from mlmp_brian.validate import parse_number
 from mlmp_brian.world import (GRAVITY, SOLVER_ITERATIONS, WALKING_POSTURE, Robot, build_ground,
-                              check_slope, initial_posture, rotation)
+                              check_slope, initial_posture, rotation, spawn_ball)
 
 # the names other modules import from here
 __all__ = ["NaoBody", "Sensors", "TargetClipped", "WALKING_POSTURE", "GRAVITY", "FALL_HEIGHT",
@@ -294,13 +294,7 @@ class NaoBody:
             if ball.height is not None:
                 target[2] = self._ground_height(target[0]) + ball.height
             start, velocity = ball.launch(target, self._heading(), GRAVITY)
-            shape = p.createCollisionShape(p.GEOM_SPHERE, radius=ball.radius_m, **kw)
-            visual = p.createVisualShape(p.GEOM_SPHERE, radius=ball.radius_m,
-                                         rgbaColor=(0.9, 0.2, 0.1, 1), **kw)
-            ball_id = p.createMultiBody(ball.mass_kg, shape, visual,
-                                        basePosition=start.tolist(), **kw)
-            p.resetBaseVelocity(ball_id, velocity.tolist(), (0, 0, 0), **kw)
-            self.ball_ids.append(ball_id)
+            self.ball_ids.append(spawn_ball(kw, ball.mass_kg, ball.radius_m, start, velocity))
 
     # ---------------------------------------------------------------- sensors
     def foot_polygon(self, foot):
@@ -388,11 +382,7 @@ class NaoBody:
 
     def link_masses(self):
         """Mass (kg) of every link of the loaded model, by link name."""
-        kw = self._kw
-        out = {p.getBodyInfo(self.robot_id, **kw)[0].decode(): float(self._masses[0])}
-        for i in self._all_links:
-            out[p.getJointInfo(self.robot_id, i, **kw)[12].decode()] = float(self._masses[i + 1])
-        return out
+        return self._robot.link_masses()
 
     def torso_height(self):
         """Height (m) of the torso frame origin above the ground, along the ground normal."""

@@ -121,6 +121,17 @@ def build_ground(kw, slope_deg, friction, physics_dt):
     return ground, normal
 
 
+def spawn_ball(kw, mass_kg, radius_m, start, velocity):
+    """Make a red ball of ``mass_kg`` and ``radius_m`` at ``start`` (m) moving at
+    ``velocity`` (m/s); return its body id."""
+    shape = p.createCollisionShape(p.GEOM_SPHERE, radius=radius_m, **kw)
+    visual = p.createVisualShape(p.GEOM_SPHERE, radius=radius_m, rgbaColor=(0.9, 0.2, 0.1, 1),
+                                 **kw)
+    ball = p.createMultiBody(mass_kg, shape, visual, basePosition=start.tolist(), **kw)
+    p.resetBaseVelocity(ball, velocity.tolist(), (0, 0, 0), **kw)
+    return ball
+
+
 def _revolute_joints(kw, robot_id, path):
     """(name, joint id, lower, upper, effort, velocity) of each revolute joint, and
     the joint id of every link by name; InputError if NAO's joints or feet are missing."""
@@ -188,6 +199,14 @@ class Robot:
             # without friction anchors the four corner contacts of a standing sole
             # creep (about 8 mrad/s of yaw); anchors keep the stick phase sticking
             p.changeDynamics(self.id, link, frictionAnchor=1, spinningFriction=sole_spin, **kw)
+
+    def link_masses(self):
+        """Mass (kg) of every link of the model, by link name."""
+        kw = self._kw
+        out = {p.getBodyInfo(self.id, **kw)[0].decode(): float(self.masses[0])}
+        for i in self.all_links:
+            out[p.getJointInfo(self.id, i, **kw)[12].decode()] = float(self.masses[i + 1])
+        return out
 
     def foot_pose(self, foot):
         """Position (m) and rotation matrix of foot ``foot``'s link frame (0 left, 1 right)."""
