@@ -160,7 +160,6 @@ class NaoBody:
         self.effort, self.max_velocity = robot.joints.effort, robot.joints.velocity
         self._foot_links = robot.foot_links
         self._all_links = robot.all_links
-        self._masses = robot.masses
         self._fsr_maps = [fsr_distribution(nao_model.FSR_POSITIONS[s]) for s in "LR"]
         self._servos = Servos(self._kw, robot, self.physics_dt)
         self._disturbances = Perturbations(self.physics_dt)
@@ -320,14 +319,7 @@ class NaoBody:
         """
         if foot not in (0, 1):
             raise InputError(f"foot must be 0 (left) or 1 (right), got {foot!r}", key="foot")
-        pos, rot = self._robot.foot_pose(foot)
-        side = 1.0 if foot == 0 else -1.0
-        hl, hw = nao_model.SOLE_LENGTH / 2, nao_model.SOLE_WIDTH / 2
-        cx, cy = nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y
-        corners = np.array([[cx - hl, cy - hw], [cx + hl, cy - hw], [cx + hl, cy + hw],
-                            [cx - hl, cy + hw]])
-        local = np.column_stack([corners, np.full(4, -nao_model.FOOT_HEIGHT)])
-        return (pos + local @ rot.T)[:, :2]
+        return self._robot.sole_outline(foot)[:, :2]
 
     def _ground_height(self, x):
         return x * math.tan(math.radians(self.slope_deg))
@@ -378,7 +370,7 @@ class NaoBody:
 
     def total_mass(self):
         """Mass of the robot (kg), from the loaded model."""
-        return float(self._masses.sum())
+        return float(self._robot.masses.sum())
 
     def link_masses(self):
         """Mass (kg) of every link of the loaded model, by link name."""

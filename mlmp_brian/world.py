@@ -214,6 +214,20 @@ class Robot:
                                **self._kw)
         return np.array(state[4]), rotation(state[5])
 
+    def sole_outline(self, foot):
+        """The corners (4, 3) of foot ``foot``'s sole rectangle in the world (m), now.
+
+        Counter-clockwise seen from above while the sole faces the ground.
+        """
+        pos, rot = self.foot_pose(foot)
+        side = 1.0 if foot == 0 else -1.0
+        hl, hw = nao_model.SOLE_LENGTH / 2, nao_model.SOLE_WIDTH / 2
+        cx, cy = nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y
+        corners = np.array([[cx - hl, cy - hw], [cx + hl, cy - hw], [cx + hl, cy + hw],
+                            [cx - hl, cy + hw]])
+        local = np.column_stack([corners, np.full(4, -nao_model.FOOT_HEIGHT)])
+        return pos + local @ rot.T
+
     def torso_frame(self, com, orientation):
         """The torso frame's origin (m) and rotation, from its CoM and orientation."""
         rot = rotation(orientation)
