@@ -248,3 +248,37 @@ def test_network_check_resolved_prints_the_expanded_circuit(capsys):
         [j.range for j in spec.joints]
     assert len(data["coupling"]) == len(spec.couplings) == 20
     assert "extends" not in data["network"]
+
+
+def test_the_examples_of_the_format_reference_load(tmp_path):
+    """docs/network-file.md: every block that starts with ``# file: NAME`` is a file the
+    loader accepts (later ones extend earlier ones), and says what the page says."""
+    import re
+    doc = Path(__file__).parent.parent / "docs" / "network-file.md"
+    if not doc.exists():
+        pytest.skip("docs/ not in this installation")
+    blocks = re.findall(r"```toml\n# file: (\S+)\n(.*?)```", doc.read_text(), re.S)
+    assert [name for name, _ in blocks] == ["legs.toml", "roll.toml", "child.toml",
+                                            "program.toml"]
+    specs = {}
+    for name, text in blocks:
+        specs[name] = load_network(write(tmp_path, text, name))
+    legs = specs["legs.toml"]
+    assert legs.joint_names == ["LHipPitch", "RHipPitch", "LKneePitch", "RKneePitch"]
+    assert legs.joint("LHipPitch").range == (-1.4, 0.6)
+    assert legs.joint("RKneePitch").sensors["AS"].signal == "angle:RHipPitch"
+    assert ("RHipPitch", "RG-E", "LHipPitch", "RG-F", 1.0, "fast") in legs.couplings
+    assert len(legs.couplings) == 4
+    roll = specs["roll.toml"]
+    assert (roll.joint("RHipRoll").sign, roll.joint("RHipRoll").posture) == (1.0, -0.035)
+    assert roll.joint("LKneePitch").sensors["AS"].theta == -0.5
+    assert roll.joint("RKneePitch").sensors["AS"].theta == -0.6
+    child = specs["child.toml"]
+    assert child.couplings == [
+        ("LHipPitch", "RG-E", "LKneePitch", "RG-E", 0.6, "slow"),
+        ("RHipPitch", "RG-E", "RKneePitch", "RG-E", 0.6, "slow"),
+        ("LHipPitch", "RG-E", "LHipRoll", "RG-E", -1.0, "fast"),
+        ("RHipPitch", "RG-E", "RHipRoll", "RG-E", -1.0, "fast")]
+    program = specs["program.toml"].programs["recovery"]
+    assert program["enabled"] and program["rise"] == 7.5
+    assert program["joints"]["RKneePitch"][3] == {"AS": {"theta": -5.0}}
