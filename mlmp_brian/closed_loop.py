@@ -30,18 +30,26 @@ RG and SN, so ``I_rg``/``I_sn`` of PF and MN; -3: PF -> MN; -2: MN -> JOINT,
 
 Tick ``n`` (Brian2 time ``t_n``, body time ``t_n`` on entry):
 
+- writes the descending controls for ``t_n`` (ramp, schedule: PF parameters
+  that step ``t_n``'s PF evaluation uses);
 - reads ``JOINT.I_mn`` summed in step ``t_(n-1)``, i.e. from the RG state at
   ``t_(n-1)`` and the ``SN.phi`` written by tick ``n-1``, and sends these
   targets to the body, which then steps from ``t_n`` to ``t_n + control_dt``;
-- writes ``SN.phi`` from the sensors read at ``t_n + control_dt``, and
-  ``i_drive``, ``alpha_MLR``... for time ``t_n + control_dt``;
+- writes ``SN.phi`` from the sensors read at ``t_n + control_dt``, and the
+  pulses' ``i_drive`` for the RG integration from ``t_n`` to ``t_(n+1)``;
 - the summed updaters of the same step ``t_n`` then carry the new ``phi``
   through SN -> PF/MN -> JOINT, and tick ``n+1`` sends the result.
 
 So a sensor reading reaches a joint target one tick later (10 ms; the body
-acts on it over the tick after that), and ``i_drive`` written by tick ``n``
-drives the RG integration from ``t_n`` on.  The recording of tick ``n``
-stores the sensors at ``t_n + control_dt`` with the targets that produced them.
+acts on it over the tick after that).  A current ``i_drive`` written by tick
+``n`` drives the RG integration from ``t_n`` on, is in ``RG.V`` at ``t_(n+1)``
+and in the targets of tick ``n+2``.  (Measured: a step in ``phi`` written by
+tick 3 first changes the ``I_mn`` that tick 4 reads; a step in ``i_drive``
+written by tick 3 first changes ``V`` at tick 4 and ``I_mn`` at tick 5.)
+Row ``n`` of the recording holds the sensors at ``t_n + control_dt``, the
+targets and ``I_mn`` of tick ``n``, ``V``/``q`` at ``t_n``, the ``phi`` and
+``i_drive`` tick ``n`` wrote, and PF, MN, rho at the end of step ``t_n`` (from
+that step's summed inputs, so with that ``phi``).
 See ``docs/concepts-tick.md``.
 """
 from dataclasses import dataclass, field
