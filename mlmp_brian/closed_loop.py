@@ -24,7 +24,7 @@ summed variables of their synapses) are evaluated on the control clock
 control_dt``, first the slot ``start`` and then ``groups``: the tick is
 ``when="start"``, so it runs *before* the network's updates of the same step.
 In ``groups`` the summed updaters run in the order
-:meth:`ClosedLoop._order_summed_updaters` gives (order -5: into RG; -4: out of
+:func:`order_summed_updaters` gives (order -5: into RG; -4: out of
 RG and SN, so ``I_rg``/``I_sn`` of PF and MN; -3: PF -> MN; -2: MN -> JOINT,
 ``I_mn``), then the RG state updater (order 0) integrates from ``t_n``.
 
@@ -86,6 +86,17 @@ class LoopConfig:
     stop_after_fall: float = 1.0        # keep simulating this long after a fall
     video_every: int = 0                # capture a frame every N ticks (0: no video)
     inject_nan_at: float = None         # testing: put a NaN into the RG layer at this time
+
+
+def order_summed_updaters(cpg):
+    """Let each static layer see the current step's input (RG -> PF -> MN -> JOINT).
+
+    Summed updaters run in Brian2's ``groups`` slot before the state updaters
+    (order 0); this orders them along the data flow (see the module docstring)."""
+    rank = {"RG": -4, "SN": -4, "PF": -3, "MN": -2}
+    for (sp, tp), syn in cpg.synapses.items():
+        for up in syn.summed_updaters.values():
+            up.order = -5 if tp == "RG" else rank.get(sp, -1)
 
 
 def _recovery_program(spec):
@@ -180,7 +191,7 @@ class ClosedLoop:
         self.first = self.body.sensors()
         self.last = self.first
         self._progress = None
-        self._order_summed_updaters()
+        order_summed_updaters(self.cpg)
 
     def _recorder(self):
         from mlmp_brian.recording import Recorder
@@ -193,14 +204,6 @@ class ClosedLoop:
                 "control_dt": np.array(self.config.control_dt)}
         return Recorder(self.config.duration, self.config.control_dt,
                         len(self.body.joint_names), len(self.target_names), self.recorded, meta)
-
-    def _order_summed_updaters(self):
-        """Let each static layer see the current tick's input (RG -> PF -> MN -> JOINT)."""
-        # summed updaters run in the 'groups' slot before the state updaters (order 0)
-        rank = {"RG": -4, "SN": -4, "PF": -3, "MN": -2}
-        for (sp, tp), syn in self.cpg.synapses.items():
-            for up in syn.summed_updaters.values():
-                up.order = -5 if tp == "RG" else rank.get(sp, -1)
 
     # ------------------------------------------------------------ control
     @property
