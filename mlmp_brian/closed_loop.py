@@ -62,10 +62,9 @@ from mlmp_brian.loop.motor_map import LayerOutput, MotorMap, start_posture
 from mlmp_brian.loop.phase_reset import PhaseReset
 from mlmp_brian.loop.programs import ProgramSwitch
 from mlmp_brian.loop.pulses import Pulses
-from mlmp_brian.loop.schedule import Schedule, ScheduleEntry, parse_schedule  # noqa: F401
+from mlmp_brian.loop.schedule import Schedule, ScheduleEntry, parse_schedule  # noqa: F401 (API)
 from mlmp_brian.loop.sensor_map import SensorMap
 from mlmp_brian.loop.startup import StartupRamp
-from mlmp_brian.network_file import expand_key  # noqa: F401  (re-export for callers)
 
 
 @dataclass

@@ -2,9 +2,9 @@
 
 Pulses of injected current (one :class:`~mlmp_brian.loop.pulses.Pulses`
 schedule, the closed loop's mechanism too, rendered on the integration grid)
-drive the RG neurons through a ``TimedArray`` (``i_drive = stimulus(t, stim_channel)``); the joint energy of eq. 14 is
-accumulated on line in the JOINT layer so that large parameter maps need not
-record every trace.
+drive the RG neurons through a ``TimedArray`` (``i_drive = stimulus(t,
+stim_channel)``); the joint energy of eq. 14 is accumulated on line in the
+JOINT layer so that large parameter maps need not record every trace.
 """
 import math
 from dataclasses import dataclass
