@@ -71,25 +71,36 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
     static_dt : Quantity, optional
         Clock of the static layers (PF, MN, SN, JOINT and their synapses); by default
         the network's dt.  The closed loop uses the control tick.
+    name : str
+        Prefix of the Brian2 object names.
 
     Returns
     -------
     CPG
     """
-    from brian2 import NeuronGroup, Synapses
+    J = len(spec.joints)
+    static_dt = spec.dt if static_dt is None else static_dt
+    # one SN neuron per (joint, sensor), replicated
+    sensors = [(r * J + k, s) for r in range(replicas) for k, j in enumerate(spec.joints)
+               for s in j.sensors.values()]
+    groups = _groups(spec, replicas, sensors, static_dt, name)
+    conns = _connections(spec, replicas, sensors, open_loop)
+    synapses, counts = _synapses(spec, groups, conns, static_dt, name)
+    for pop in ("PF", "MN"):
+        if "n_in" in spec.models[pop].parameters:
+            groups[pop].n_in = np.maximum(counts[pop], 1)
+    objects = list(groups.values()) + list(synapses.values())
+    return CPG(spec, replicas, groups, synapses, sensors, objects)
+
+
+def _groups(spec, replicas, sensors, static_dt, name):
+    """One NeuronGroup per population, with the parameter values and postures set:
+    the model file's defaults, then network-wide values, then per joint."""
+    from brian2 import NeuronGroup
 
     J = len(spec.joints)
     N = J * replicas
-    static_dt = spec.dt if static_dt is None else static_dt
-
-    # one SN neuron per (joint, sensor), replicated
-    sensors = []
-    for r in range(replicas):
-        for k, j in enumerate(spec.joints):
-            for role, s in j.sensors.items():
-                sensors.append((r * J + k, s))
     sizes = {"RG": 2 * N, "PF": 2 * N, "MN": 2 * N, "SN": max(len(sensors), 1), "JOINT": N}
-
     groups = {}
     for pop, model in spec.models.items():
         extra = []
@@ -97,47 +108,45 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
             extra.append("side : 1 (constant)  # +1 extensor cell, -1 flexor cell")
         if pop == "RG":
             extra.append("stim_channel : integer (constant)")
-        extra = "\n".join(extra)
         dt = spec.dt if pop == "RG" else static_dt
         method = spec.method if pop == "RG" else "euler"
         try:
-            g = NeuronGroup(sizes[pop], model.full_equations(extra), method=method, dt=dt,
-                            namespace={}, name=f"{name}_{pop.lower()}")
+            g = NeuronGroup(sizes[pop], model.full_equations("\n".join(extra)), method=method,
+                            dt=dt, namespace={}, name=f"{name}_{pop.lower()}")
         except Exception as exc:
             raise InputError(f"cannot build population {pop}: {_first_line(exc)}",
                              model.path, "[equations]") from None
         groups[pop] = g
         if POPULATIONS[pop]:
             g.side = np.tile([1.0, -1.0], N)
-        # defaults of the model file, then network-wide, then per joint
         for pname, default in model.parameters.items():
             setattr(g, pname, default)
         for pname, value in spec.parameters.get(pop, {}).items():
             setattr(g, pname, value)
         for k, j in enumerate(spec.joints):
             for pname, value in j.parameters.get(pop, {}).items():
-                idx = _pop_indices(pop, k, J, replicas, sensors)
-                getattr(g, pname)[idx] = value
-
-    # joint-level values
+                getattr(g, pname)[_pop_indices(pop, k, J, replicas, sensors)] = value
     joint_g = groups["JOINT"]
     joint_g.posture = np.tile([j.posture for j in spec.joints], replicas)
     joint_g.angle_prev = joint_g.posture[:] if hasattr(joint_g, "angle_prev") else 0
-    sn = groups["SN"]
     if sensors:
-        sn.alpha = [s.alpha for _, s in sensors]
-        sn.theta = [s.theta for _, s in sensors]
-        sn.phi = [s.value for _, s in sensors]
+        groups["SN"].alpha = [s.alpha for _, s in sensors]
+        groups["SN"].theta = [s.theta for _, s in sensors]
+        groups["SN"].phi = [s.value for _, s in sensors]
+    return groups
 
-    # connections: (source pop, target pop) -> lists of (i, j, w)
+
+def _connections(spec, replicas, sensors, open_loop):
+    """``{(source pop, target pop): [(i, j, w, slow)]}``: per replica, each joint's table
+    (in its order), eq. 15's MN -> JOINT weights, the open-loop angle sensors, then the
+    couplings in file order (the order the summed inputs add up in)."""
+    J = len(spec.joints)
     conns = {}
 
     def add(src_pop, i, tgt_pop, jj, w, slow=False):
         conns.setdefault((src_pop, tgt_pop), []).append((i, jj, w, slow))
 
-    sensor_index = {}
-    for n, (jj, s) in enumerate(sensors):
-        sensor_index[(jj, s.name)] = n
+    sensor_index = {(jj, s.name): n for n, (jj, s) in enumerate(sensors)}
     for r in range(replicas):
         for k, j in enumerate(spec.joints):
             jj = r * J + k
@@ -162,6 +171,13 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
             si = 2 * (r * J + spec.joint_names.index(sj)) + (0 if sr.endswith("E") else 1)
             ti = 2 * (r * J + spec.joint_names.index(tj)) + (0 if tr.endswith("E") else 1)
             add("RG", si, "RG", ti, w, slow=via == "slow")
+    return conns
+
+
+def _synapses(spec, groups, conns, static_dt, name):
+    """One Synapses object per pair of populations; and per population the number of
+    synapses onto each cell (eq. 12's n_in)."""
+    from brian2 import Synapses
 
     synapses = {}
     counts = {pop: np.zeros(len(g)) for pop, g in groups.items()}
@@ -173,18 +189,16 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
                              f"{port!r} for connections from {sp}; declare '{port} : 1'",
                              tgt_model.path, "[equations]")
         out_var = src_model.coupling if sp == tp else src_model.output
-        ii = np.array([c[0] for c in lst], dtype=int)
-        jj = np.array([c[1] for c in lst], dtype=int)
-        ww = np.array([c[2] for c in lst], dtype=float)
-        slow = np.array([c[3] for c in lst], dtype=bool)
-        dt = spec.dt if tp == "RG" else static_dt
+        ii, jj, ww, slow = (np.array(col, dtype=t) for col, t in
+                            zip(zip(*lst), (int, int, float, bool)))
         model = f"w : 1 (constant)\n{port}_post = w * {out_var}_pre : 1 (summed)"
         if slow.any():
             # couplings declared via = "slow" read the model's slow_coupling port
             model = (f"w : 1 (constant)\nw_slow : 1 (constant)\n{port}_post = w * {out_var}_pre"
                      f" + w_slow * {src_model.slow_coupling}_pre : 1 (summed)")
         syn = Synapses(groups[sp], groups[tp], model=model,
-                       dt=dt, namespace={}, name=f"{name}_{sp.lower()}_to_{tp.lower()}")
+                       dt=spec.dt if tp == "RG" else static_dt, namespace={},
+                       name=f"{name}_{sp.lower()}_to_{tp.lower()}")
         syn.connect(i=ii, j=jj)
         syn.w = np.where(slow, 0.0, ww)
         if slow.any():
@@ -192,11 +206,7 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
         synapses[(sp, tp)] = syn
         if sp != "JOINT":
             np.add.at(counts[tp], jj, 1)
-    for pop in ("PF", "MN"):
-        if "n_in" in spec.models[pop].parameters:
-            groups[pop].n_in = np.maximum(counts[pop], 1)
-    objects = list(groups.values()) + list(synapses.values())
-    return CPG(spec, replicas, groups, synapses, sensors, objects)
+    return synapses, counts
 
 
 def _pop_indices(pop, k, J, replicas, sensors):
