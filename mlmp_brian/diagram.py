@@ -50,7 +50,8 @@ def draw(spec, path, title=None):
     for (s, t, w, kind) in edges(spec):
         (x1, y1), (x2, y2) = pos[s], pos[t]
         color = "0.55" if kind == "coupling" else ("k" if w > 0 else "tab:purple")
-        rad = 0.25 if kind == "coupling" or s[1].startswith("RG") and t[1].startswith("RG") else 0.0
+        rg_to_rg = s[1].startswith("RG") and t[1].startswith("RG")
+        rad = 0.25 if kind == "coupling" or rg_to_rg else 0.0
         ax.annotate("", xy=(x2, y2), xytext=(x1, y1),
                     arrowprops=dict(arrowstyle="-|>" if w > 0 else "-[", color=color,
                                     lw=0.6 + 1.2 * min(abs(w), 1.5),

@@ -1,6 +1,8 @@
-"""A network file's short forms, expanded: the mirror rule, derived ranges, named couplings.
+"""A network file's short forms, expanded: ``extends``, the mirror rule, derived ranges,
+named couplings.
 
-A circuit is written once for both sides (STYLE.md, "Both sides from one
+A circuit is a base plus what differs (:func:`read_network` lays a file over the
+one it ``extends``), written once for both sides (STYLE.md, "Both sides from one
 description"):
 
 - ``[joints.HipPitch]`` with ``mirror = true`` declares two joints, ``LHipPitch``
@@ -20,9 +22,11 @@ description"):
   the unnamed form: it replaces the base's couplings whole.
 """
 import re
+from pathlib import Path
 
 from mlmp_brian.errors import InputError
-from mlmp_brian.validate import check_keys, get_flag, key_in, table
+from mlmp_brian.resources import find_network
+from mlmp_brian.validate import check_keys, get_flag, key_in, read_toml, table
 
 #: the keys of one joint (the mirror rule's keys come on top for a pair)
 JOINT_KEYS = {"table", "M", "sign", "range", "posture", "sensors", "parameters", "nao",
@@ -43,6 +47,38 @@ def merged(over, base):
         else:
             out[key] = value
     return out
+
+
+def read_network(path, seen=()):
+    """A network file's tables, with ``[network] extends = "BASE"`` resolved.
+
+    The file's tables are laid over BASE's (a shipped name, or a path relative to
+    the file): ``[joints.X]``, ``[joints.X.sensors]`` or ``[coupling.NAME]`` need
+    state only what differs; a ``[[coupling]]`` list replaces BASE's couplings.
+    Tables, equations and relative paths are looked up next to the extending file.
+    """
+    data = read_toml(path, "network file")
+    net = table(data.get("network", {}), path, "network")
+    base = net.get("extends")
+    if base is None:
+        return data
+    if not isinstance(base, str):
+        raise InputError("expected the name or path of a network file", path,
+                         "network.extends")
+    base_path = Path(path).parent / base
+    if not base_path.suffix or not base_path.exists():
+        base_path = find_network(base)
+    if not base_path.exists():
+        raise InputError(f"network {base!r} not found (looked next to the file and among "
+                         "the shipped networks)", path, "network.extends")
+    key = base_path.resolve()
+    if key in seen or key == Path(path).resolve():
+        raise InputError(f"network {base!r} extends itself (through {len(seen)} files)", path,
+                         "network.extends")
+    parent = read_network(base_path, seen + (Path(path).resolve(),))
+    parent.get("network", {}).pop("extends", None)
+    data["network"] = {k: v for k, v in net.items() if k != "extends"}
+    return merged(data, parent)
 
 
 def other_side(name):

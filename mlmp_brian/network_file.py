@@ -19,7 +19,7 @@ from pathlib import Path
 from mlmp_brian.errors import InputError
 from mlmp_brian.models import check_value, load_model
 from mlmp_brian.network_expand import (COUPLING_KEYS, JOINT_KEYS, derived_range,
-                                       expand_couplings, expand_joints, merged,
+                                       expand_couplings, expand_joints, read_network,
                                        without_removed)
 from mlmp_brian.network_tables import read_body, read_programs, read_reset, read_startup
 from mlmp_brian.resources import find_network, networks_dir
@@ -143,38 +143,6 @@ def load_table(name, src, key):
                                  f"{', '.join(LAYER_ROLES)}", path, f"weights.{source}.{target}")
             out[source][target] = number(w, path, f"weights.{source}.{target}")
     return out
-
-
-def read_network(path, seen=()):
-    """A network file's tables, with ``[network] extends = "BASE"`` resolved.
-
-    The file's tables are laid over BASE's (a shipped name, or a path relative to
-    the file): ``[joints.X]``, ``[joints.X.sensors]`` or ``[coupling.NAME]`` need
-    state only what differs; a ``[[coupling]]`` list replaces BASE's couplings.
-    Tables, equations and relative paths are looked up next to the extending file.
-    """
-    data = read_toml(path, "network file")
-    net = table(data.get("network", {}), path, "network")
-    base = net.get("extends")
-    if base is None:
-        return data
-    if not isinstance(base, str):
-        raise InputError("expected the name or path of a network file", path,
-                         "network.extends")
-    base_path = Path(path).parent / base
-    if not base_path.suffix or not base_path.exists():
-        base_path = find_network(base)
-    if not base_path.exists():
-        raise InputError(f"network {base!r} not found (looked next to the file and among "
-                         "the shipped networks)", path, "network.extends")
-    key = base_path.resolve()
-    if key in seen or key == Path(path).resolve():
-        raise InputError(f"network {base!r} extends itself (through {len(seen)} files)", path,
-                         "network.extends")
-    parent = read_network(base_path, seen + (Path(path).resolve(),))
-    parent.get("network", {}).pop("extends", None)
-    data["network"] = {k: v for k, v in net.items() if k != "extends"}
-    return merged(data, parent)
 
 
 def _params(pop, values, model, src, where):

@@ -1,4 +1,5 @@
-"""The closed-loop tables of a network file: ``[reset]``, ``[startup]``, ``[body]``, ``[programs]``.
+"""The closed-loop tables of a network file: ``[reset]``, ``[startup]``, ``[body]``,
+``[programs]``.
 
 Each reader takes the raw (merged, mirror-expanded) table, the joints it may
 name and the file it came from, checks every key with :mod:`mlmp_brian.validate`
