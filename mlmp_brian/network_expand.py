@@ -33,7 +33,8 @@ JOINT_KEYS = {"table", "M", "sign", "range", "posture", "sensors", "parameters",
               "side", "label"}
 _PAIR_KEYS = (JOINT_KEYS - {"side"}) | {"mirror", "left", "right"}
 COUPLING_KEYS = {"source", "target", "weight", "via"}
-_SWAP = {"L": "R", "R": "L", "left": "right", "right": "left"}
+_SWAP = {"L": "R", "R": "L"}
+_FEET = {"left": "right", "right": "left"}
 #: a joint name with a side: a leading L or R followed by an upper-case letter
 _SIDED = re.compile(r"^[LR][A-Z]")
 
@@ -92,7 +93,7 @@ def mirror_signal(signal):
     if not isinstance(signal, str) or ":" not in signal:
         return signal
     base, _, arg = signal.partition(":")
-    return f"{base}:{_SWAP.get(arg) or other_side(arg)}"
+    return f"{base}:{_FEET.get(arg) or other_side(arg)}"
 
 
 def _mirror_image(tbl):
