@@ -35,12 +35,16 @@ def compiler():
     Closed-loop walks differ in the last bits between CPUs and flags
     (``-march=native``, ``-ffast-math``), so a result keeps the flags it was made with.
     """
+    import sys
+    import sysconfig
+    import threading
+    if "brian2" not in sys.modules and threading.current_thread() is not threading.main_thread():
+        return None   # importing Brian2 installs a signal handler: main thread only
     try:
         from brian2 import prefs
         from brian2.codegen.cpp_prefs import get_compiler_and_args
     except ImportError:  # pragma: no cover - brian2 is a dependency
         return None
-    import sysconfig
     name, flags = get_compiler_and_args()
     return {"target": str(prefs.codegen.target), "compiler": name,
             "cc": sysconfig.get_config_var("CC"), "cflags": sysconfig.get_config_var("CFLAGS"),

@@ -327,8 +327,9 @@ def run_sweep(sweep, out, workers=None, scheduler=None, retries=1, retry_failed=
         with dask_client(workers, scheduler, retries) as client:
             log(f"dask: {len(client.scheduler_info().get('workers', {}))} workers, "
                 f"dashboard: {dashboard(client)}")
-            if sweep.isolation == "worker":   # restarted workers get it too
-                client.register_plugin(PrepareWorker(), name=PrepareWorker.name)
+            # every worker imports Brian2 (restarted ones too): the runs and the
+            # compiler flags of their records need it, off the main thread
+            client.register_plugin(PrepareWorker(), name=PrepareWorker.name)
             futures = _submit(client, sweep, todo, out, retries, cache_root)
             stats["executed"] = _collect(futures, out, retries, progress)
     table = aggregate(sweep, out)

@@ -309,17 +309,24 @@ class WalkTask:
             **{k: params.get(k, base.get(k)) for k in self.switches})
 
     def run(self, base, params, seed, run_dir, timeout_s=None):
-        """Walk once into ``run_dir``; its printed lines go to ``walk.log``.
+        """Walk once into ``run_dir``; what ``mlmp walk`` would print goes to ``walk.log``.
 
-        A walk that fails (invalid state, timeout) raises SimulationFailed with
-        the reason; its summary and recording stay in ``run_dir``.
+        A walk that fails (invalid state, timeout, bad input) raises with the
+        reason; its summary and recording, if it got that far, stay in ``run_dir``.
         """
         from mlmp_brian.experiments.walk import failed, report_lines, run_walk
         from mlmp_brian.provenance import atomic_path
-        summary = run_walk(self.options(base, params, seed), run_dir,
-                           progress=_Deadline(timeout_s))
-        with atomic_path(Path(run_dir) / "walk.log") as tmp:
-            tmp.write_text("\n".join(report_lines(summary)) + "\n", encoding="utf-8")
+        lines = []
+        try:
+            summary = run_walk(self.options(base, params, seed), run_dir,
+                               progress=_Deadline(timeout_s))
+            lines = report_lines(summary)
+        except Exception as exc:
+            lines = [f"{type(exc).__name__}: {exc}"]
+            raise
+        finally:
+            with atomic_path(Path(run_dir) / "walk.log") as tmp:
+                tmp.write_text("\n".join(lines) + "\n", encoding="utf-8")
         if failed(summary):
             raise SimulationFailed(summary.get("reason") or "a run of the comparison failed")
         return summary

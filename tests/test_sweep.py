@@ -177,7 +177,11 @@ def test_crashed_process_recorded_failed(tmp_path):
         while victim is None and time.time() < deadline:
             for pid in pids:
                 for child in psutil.Process(pid).children(recursive=True):
-                    if "mlmp_brian.tasks" in " ".join(child.cmdline()):
+                    try:        # a compiler child may have just exited (a zombie)
+                        cmdline = " ".join(child.cmdline())
+                    except psutil.Error:
+                        continue
+                    if "mlmp_brian.tasks" in cmdline:
                         victim = child
                         break
             time.sleep(0.1)
