@@ -174,8 +174,9 @@ class ClosedLoop:
                                       self.pulses, cfg.control_dt, enabled=cfg.reflex)
 
     def _prepare(self, recorder):
-        rng = np.random.default_rng(self.config.seed)   # the random initial state: the
-        self.V[:] = rng.normal(0.0, 1e-3, size=self.V.shape)    # seed's only role
+        # the seed's only role: the RG layer's random initial state
+        rng = np.random.default_rng(self.config.seed)
+        self.V[:] = rng.normal(0.0, 1e-3, size=self.V.shape)
         self.phase_reset.start_pulses(self.pulses)     # the authors' anti-phase pulses
         self.recorded = {"RG_V": self.V, "RG_q": self.rg_q, "RG_i_drive": self.i_drive}
         var = {pop: grp.variables for pop, grp in self.cpg.groups.items()}
