@@ -24,10 +24,6 @@ from mlmp_brian.errors import InputError, SimulationFailed
 from mlmp_brian.validate import check_keys, flag, number, table
 
 
-def _number(value, source, key, positive=True):
-    return number(value, source, key, positive=positive)
-
-
 def _check_override(network, key, value, source):
     """``--set KEY=VALUE`` on ``network``; an error names the sweep file and ``vary.KEY``."""
     from mlmp_brian.network_file import expand_key
@@ -67,8 +63,8 @@ class CellTask:
         from mlmp_brian.models import load_model
         from mlmp_brian.single_cell import cell_parameters
         check_keys(base, self.base_keys, source, "base")
-        _number(base.get("duration", 30.0), source, "base.duration")
-        _number(base.get("dt", 0.001), source, "base.dt")
+        number(base.get("duration", 30.0), source, "base.duration", positive=True)
+        number(base.get("dt", 0.001), source, "base.dt", positive=True)
         if base.get("method", "rk4") not in ("rk4", "euler", "rk2", "heun"):
             raise InputError("expected rk4, euler, rk2 or heun", source, "base.method")
         _pulses(base.get("pulses", ["1.0:1.08:1.0"]), source, "base.pulses")
@@ -116,12 +112,12 @@ class NetworkTask:
     def check_base(self, base, source):
         from mlmp_brian.network import load_network
         check_keys(base, self.base_keys, source, "base")
-        _number(base.get("duration", 20.0), source, "base.duration")
-        _number(base.get("record_dt", 0.01), source, "base.record_dt")
+        number(base.get("duration", 20.0), source, "base.duration", positive=True)
+        number(base.get("record_dt", 0.01), source, "base.record_dt", positive=True)
         if "pulses" in base:
             _pulses(base["pulses"], source, "base.pulses")
         else:
-            _number(base.get("antiphase", 1.0), source, "base.antiphase", positive=False)
+            number(base.get("antiphase", 1.0), source, "base.antiphase")
         fixed = table(base.get("set", {}), source, "base.set", "{ 'RG.sigma_s' = 4.6 }")
         return load_network(base.get("network", "one_joint"), overrides=fixed or None)
 

@@ -1,14 +1,12 @@
 """The closed-loop walk of the simulated NAO as a library call (paper Sect. 4-5).
 
 :func:`run_walk` is what ``mlmp walk``, the sweep's ``walk`` task and the tests
-call: a :class:`WalkOptions` (a scenario and what replaces its defaults) and an
-output folder in, the ``summary.json`` fields out.  The folder receives
-``summary.json``, the recording ``recording.npz`` (every joint, neuron
-population, contact and torso signal per control tick), PNG plots (joint angles,
-neurons, torso, gait; the Poincaré figures for ``long``, Fig. 12 after a push,
-Fig. 8 for ``phase-reset``) and with ``video`` an MP4.  A run whose network or
-body becomes invalid (NaN, explosion) ends with ``status: failed`` and a reason
-and keeps its recording.
+call: a :class:`WalkOptions` and an output folder in, the ``summary.json`` fields
+out.  The folder receives ``summary.json``, ``recording.npz`` (every joint,
+population, contact and torso signal per control tick), PNG plots (the Poincaré
+figures for ``long``, Fig. 12 after a push, Fig. 8 for ``phase-reset``) and with
+``video`` an MP4.  A run whose state becomes invalid (NaN, explosion) ends with
+``status: failed`` and a reason, and keeps its recording.
 
 Example::
 
