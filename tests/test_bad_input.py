@@ -130,6 +130,7 @@ def test_cell_time_constant_zero_is_one_line_and_writes_nothing(tmp_path, mlmp):
     ["walk", "--duration", "1", "--out", "/proc/x"],
     ["walk", "--duration", "1", "--out", "/proc"],
     ["cell", "--duration", "2", "--out", "/proc/x/t.csv"],
+    ["figure", "fig3", "--quick", "--out", "/proc/x"],
 ])
 def test_output_that_cannot_be_written_is_one_line_before_any_run(command, mlmp):
     """An --out that cannot be created or written is found before the simulation

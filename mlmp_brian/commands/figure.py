@@ -21,11 +21,12 @@ def register(subparsers):
 
 def run(args):
     from mlmp_brian.figures import REGISTRY, load
-    from mlmp_brian.provenance import dumps_line
+    from mlmp_brian.provenance import dumps_line, output_folder
     names = list(REGISTRY) if args.name == "all" else [args.name]
     if args.name != "all" and args.name not in REGISTRY:
         raise InputError(f"unknown figure {args.name!r}; expected one of "
                          f"{', '.join(REGISTRY)} or all", "mlmp figure")
+    output_folder(args.out)   # checked before the first figure's simulations
     for name in names:
         files = load(name).main(args.out, quick=args.quick)
         print(dumps_line({"figure": name, **{k: str(v) for k, v in files.items()}}))
