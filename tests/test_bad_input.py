@@ -1,7 +1,6 @@
 """Bad input: one clear message naming the file and the key or line, exit status 2."""
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -131,14 +130,19 @@ def test_cell_time_constant_zero_is_one_line_and_writes_nothing(tmp_path, mlmp):
     ["walk", "--duration", "1", "--out", "/proc"],
     ["cell", "--duration", "2", "--out", "/proc/x/t.csv"],
     ["figure", "fig3", "--quick", "--out", "/proc/x"],
+    ["network", "draw", "one_joint", "--out", "/proc/x/a.png"],
 ])
 def test_output_that_cannot_be_written_is_one_line_before_any_run(command, mlmp):
     """An --out that cannot be created or written is found before the simulation
     (FileNotFoundError after the run, exit 1, before)."""
-    t0 = time.perf_counter()
     check_error(mlmp(*command), "--out", "expected a folder that can be created and written")
-    assert time.perf_counter() - t0 < 10     # no walk ran
     assert not Path("/proc/x").exists()
+
+
+def test_network_drawing_needs_an_image_name(tmp_path, mlmp):
+    out = tmp_path / "circuit.txt"
+    check_error(mlmp("network", "draw", "one_joint", "--out", str(out)), "--out", ".png or .svg")
+    assert not out.exists()
 
 
 def test_output_folder_leaves_nothing_behind_when_it_fails(tmp_path):

@@ -50,7 +50,12 @@ def run(args):
             print("built: " + ", ".join(f"{k} {len(g)}" for k, g in cpg.groups.items()))
         return 0
     from mlmp_brian.diagram import draw
+    from mlmp_brian.provenance import output_file
     out = args.out or f"{spec.name}.png"
+    if not str(out).lower().endswith((".png", ".svg")):
+        from mlmp_brian.errors import InputError
+        raise InputError(f"expected an image file ending in .png or .svg, got {out!r}", "--out")
+    output_file(out)
     draw(spec, out)
     print(out)
     return 0
