@@ -23,6 +23,8 @@ setup(
     packages=[
         "mlmp_brian",
         "mlmp_brian.commands",
+        "mlmp_brian.experiments",
+        "mlmp_brian.loop",
         "mlmp_brian.analysis",
         "mlmp_brian.figures",
         "mlmp_brian.networks",
