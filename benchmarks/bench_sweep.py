@@ -7,8 +7,8 @@ Both sides run the same runs through the same task code
 (:func:`mlmp_brian.tasks.run_task`): the sequential side in this process, one
 after another; the sweep side through ``run_sweep`` on an embedded local
 cluster (cluster start-up, scheduling, per-run records and the aggregation
-included).  A walk runs as an ``mlmp walk`` subprocess on both sides, as the
-sweep always runs it.  Printed: both wall times, the speed-up, and the batch
+included).  A walk runs in-process (``mlmp_brian.experiments.walk.run_walk``)
+on both sides, as the sweep's workers run it.  Printed: both wall times, the speed-up, and the batch
 overhead per run, ``(workers * T_sweep - T_sequential) / N`` core-seconds: what
 the machinery costs on top of the work itself.
 

@@ -63,13 +63,11 @@ def phase_reset_force(mass_kg):
     return PAPER_PHASE_RESET_FORCE_N * mass_kg / PAPER_PHASE_RESET_MASS_KG
 
 
-# Each scenario runs the circuit that does it best today (measured in the README,
-# "Walking"): nao_walking_long_steps walks flat ground at 0.09 m/s in 5.8 cm steps
-# (no fall on 20 seeds) but falls backwards within a second on the 11 deg slope and
-# has no recovery program; nao_walking_uphill climbs the slope with the paper's ankle
-# modulation and stays up the 250 s (its Poincare fixed point is the paper's);
-# nao_walking_push is the flat circuit with a recovery program that catches the
-# 34 N push at 40 of 65 phases and seeds measured, the scenario's among them;
+# Each scenario runs the circuit that does it best today (each circuit's measured
+# table: docs/circuits/NAME.md): nao_walking_long_steps walks flat ground but falls
+# backwards within a second on the 11 deg slope and has no recovery program;
+# nao_walking_uphill climbs the slope with the paper's ankle modulation;
+# nao_walking_push is the flat circuit with a recovery program for the 34 N push;
 # nao_walking_quarter runs Fig. 8's comparison; --network chooses any circuit for
 # any scenario.
 SCENARIOS = {

@@ -97,7 +97,7 @@ def test_stride_network_takes_longer_steps_than_the_quarter(tmp_path):
 
 @pytest.mark.slow
 def test_long_steps_network_takes_longer_steps_faster_than_the_quarter(tmp_path):
-    """nao_walking_long_steps (the flat circuit: the quarter circuit at the open-loop
+    """nao_walking_long_steps (the flat circuit: the quarter circuit at the joint-program
     `paper` gait's cycle, ankles damped by the pitch rate): over 30 s (seed 1) it stays
     up, its steps are more than twice as long as nao_walking_quarter's and it is
     faster."""

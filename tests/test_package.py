@@ -44,5 +44,5 @@ def test_installed_python_modules_match_checkout():
 def test_cli_lists_every_command():
     from mlmp_brian.cli import COMMANDS, build_parser
     text = build_parser().format_help()
-    for name in COMMANDS:           # module open_loop is the command open-loop
+    for name in COMMANDS:           # module joint_program is the command joint-program
         assert name.replace("_", "-") in text

@@ -391,7 +391,7 @@ def test_push_without_reflex_falls(tmp_path):
 @pytest.mark.slow
 def test_push_circuit_stands_after_the_push_at_most_phases_of_the_step(tmp_path):
     """Not only the scenario's phase: pushes at 13 times over half a gait cycle
-    (8.9-9.5 s, seed 0); README "Push" has the counts on other seeds."""
+    (8.9-9.5 s, seed 0); docs/circuits/nao_walking_push.md has the counts on other seeds."""
     standing = 0
     for k in range(13):
         t = round(8.9 + 0.05 * k, 2)
@@ -399,7 +399,7 @@ def test_push_circuit_stands_after_the_push_at_most_phases_of_the_step(tmp_path)
                            "--duration", f"{t + 5.2:.2f}", name=f"t{k}")
         assert rc == 0
         standing += bool(s["standing_5s_after_push"])
-    assert standing >= 10, standing          # measured: 10 of 13 (README, "Push")
+    assert standing >= 10, standing          # measured: 10 of 13 (docs/circuits/nao_walking_push.md)
 
 
 def test_phase_lag_of_known_sines():
