@@ -270,7 +270,10 @@ def test_push_circuit_rate_neurons_are_silent_until_the_program_switches(tmp_pat
     assert main(["walk", "--network", "nao_walking_push", "--duration", "1.6", "--push",
                  "34:0.1:1.2", "--out", str(out)]) == 0
     switched = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
-    assert switched is not None and 1.2 < switched <= 1.23
+    # while the push acts (1.2-1.3 s); how soon after its onset depends on the last bits
+    # of the walk (1.21-1.22 s on one CPU, 1.28 s on another, the same code): the
+    # trigger's own latency is test_startup's test_rise_trigger_switches_within_a_tick
+    assert switched is not None and 1.2 < switched <= 1.3 + 1e-9
     rec = load(out / "recording.npz")
     t, rho, sensors = rec["t"], rec["SN_rho"], list(rec["sensor_names"])
     before, after = t < switched - 1e-6, t > switched + 1e-6
