@@ -56,6 +56,8 @@ setup(
         "bokeh>=3.1,<4",            # the Dask dashboard
         "imageio>=2.34,<3",
         "imageio-ffmpeg>=0.5,<1",
+        "optuna>=4.2,<6",           # mlmp tune: studies in SQLite, CMA-ES and NSGA-II samplers
+        "cmaes>=0.11,<1",           # Optuna's CmaEsSampler
     ],
     extras_require={
         "test": ["pytest>=8,<10", "hypothesis>=6.100,<7"],
