@@ -183,26 +183,31 @@ class StandaloneMap:
             net = Network(*cpg.objects, *ops, *self.monitors.values())
             net.run(duration * second, namespace={}, profile=profile)
             self.network = net
-            dev.build(directory=self.directory, compile=False, run=False)
-            # summed variables whose synapses all target different neurons
-            unique = {s.name for s in cpg.synapses.values() if self._unique_targets(s.name)}
-            t1 = time.perf_counter()
-            if simd:
-                for f in sorted(Path(self.directory, "code_objects").glob("*.cpp")):
-                    src, n = vectorise_source(f.read_text(), unique)
-                    if n:
-                        f.write_text(src)
-                        self.vectorised[f.stem] = n
-            from brian2.codegen.cpp_prefs import get_compiler_and_args
-            compiler, _ = get_compiler_and_args()
-            dev.compile_source(self.directory, compiler, False, False)
-            t2 = time.perf_counter()
+            t1, t2 = self._generate_and_compile(dev, cpg, simd)
         finally:
             prefs.codegen.cpp.extra_compile_args_gcc = old_flags
             prefs.devices.cpp_standalone.openmp_threads = old_threads
             if previous is not dev:
                 reset_device(previous)
         self.timings.update(generate_s=t1 - t0, compile_s=t2 - t1)
+
+    def _generate_and_compile(self, dev, cpg, simd):
+        """Write the project, vectorise its loops (``simd``), compile it; returns the
+        times (perf_counter) at which generation ended and compilation ended."""
+        dev.build(directory=self.directory, compile=False, run=False)
+        # summed variables whose synapses all target different neurons
+        unique = {s.name for s in cpg.synapses.values() if self._unique_targets(s.name)}
+        t1 = time.perf_counter()
+        if simd:
+            for f in sorted(Path(self.directory, "code_objects").glob("*.cpp")):
+                src, n = vectorise_source(f.read_text(), unique)
+                if n:
+                    f.write_text(src)
+                    self.vectorised[f.stem] = n
+        from brian2.codegen.cpp_prefs import get_compiler_and_args
+        compiler, _ = get_compiler_and_args()
+        dev.compile_source(self.directory, compiler, False, False)
+        return t1, time.perf_counter()
 
     def _split(self, key, param=True):
         parts = key.split(".")
