@@ -25,6 +25,7 @@ setup(
         "mlmp_brian.commands",
         "mlmp_brian.experiments",
         "mlmp_brian.loop",
+        "mlmp_brian.tune",
         "mlmp_brian.analysis",
         "mlmp_brian.figures",
         "mlmp_brian.networks",
@@ -38,7 +39,8 @@ setup(
         "mlmp_brian.robot": "robot",
     },
     package_data={
-        "mlmp_brian.networks": ["*.toml", "equations/*.eqs", "tables/*.toml", "sweeps/*.toml"],
+        "mlmp_brian.networks": ["*.toml", "equations/*.eqs", "tables/*.toml", "sweeps/*.toml",
+                                 "tunes/*.toml"],
         "mlmp_brian.robot": ["*.urdf", "*.json", "assets/*"],
     },
     install_requires=[

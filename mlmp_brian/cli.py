@@ -14,7 +14,7 @@ from mlmp_brian import __version__
 from mlmp_brian.errors import InputError, SimulationFailed
 
 #: subcommand modules (``joint_program`` is ``mlmp joint-program``), in the order ``mlmp --help`` lists them
-COMMANDS = ("cell", "figure", "network", "stand", "walk", "joint_program", "sweep")
+COMMANDS = ("cell", "figure", "network", "stand", "walk", "joint_program", "sweep", "tune")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -67,9 +67,9 @@ def _worker_label():
     return f"{socket.gethostname()}-w{name}"
 
 
-def finished(out, name):
-    """The stored record of a finished run, or None."""
-    path = Path(out) / "runs" / name / _RESULT
+def finished(out, name, folder="runs"):
+    """The stored record of a finished run in ``out/folder/name``, or None."""
+    path = Path(out) / folder / name / _RESULT
     if not path.is_file():
         return None
     try:
@@ -90,10 +90,10 @@ def _publish(tmp, final):
         os.rename(tmp, final)
 
 
-def record_failure(out, name, params, seed, reason, attempts=0):
+def record_failure(out, name, params, seed, reason, attempts=0, folder="runs"):
     """Write the record of a run that never reported back (its worker died)."""
     from mlmp_brian.provenance import write_json
-    runs = Path(out) / "runs"
+    runs = Path(out) / folder
     tmp = runs / f".tmp-{name}-{uuid.uuid4().hex[:8]}"
     tmp.mkdir(parents=True)
     record = {"name": name, "status": "failed", "reason": reason, "seed": seed,
@@ -161,13 +161,15 @@ def execute_run(job):
 
     ``job`` holds ``out``, ``name``, ``task``, ``base``, ``params``, ``seed``,
     ``metrics`` (list of [name, field, invert]), ``isolation``, ``timeout_s``,
-    ``retries`` and ``cache_root``.  The run writes into
+    ``retries`` and ``cache_root``; optionally ``folder`` (default ``runs``, the
+    folder under ``out`` that holds the run folders).  The run writes into
     ``out/runs/.tmp-NAME-*`` and the folder is renamed to ``out/runs/NAME`` once
     its ``result.json`` is complete, failed runs included.
     """
     from mlmp_brian.provenance import write_json
     out = Path(job["out"])
-    done = finished(out, job["name"])
+    folder = job.get("folder", "runs")
+    done = finished(out, job["name"], folder)
     if done is not None:
         return done
     label = _worker_label()
@@ -177,7 +179,7 @@ def execute_run(job):
     t0 = time.perf_counter()
     while True:
         attempts += 1
-        tmp = out / "runs" / f".tmp-{job['name']}-{uuid.uuid4().hex[:8]}"
+        tmp = out / folder / f".tmp-{job['name']}-{uuid.uuid4().hex[:8]}"
         tmp.mkdir(parents=True)
         status, reason, summary = attempt(job, tmp, cache)
         if status == "done" or attempts > job["retries"] or "timeout" in (reason or ""):
@@ -185,8 +187,34 @@ def execute_run(job):
         shutil.rmtree(tmp, ignore_errors=True)
     record = _record(job, status, reason, summary, attempts, time.perf_counter() - t0, label)
     write_json(tmp / _RESULT, record)
-    _publish(tmp, out / "runs" / job["name"])
+    _publish(tmp, out / folder / job["name"])
     return record
+
+
+def submit_runs(client, jobs):
+    """Submit one :func:`execute_run` per job (dicts as it takes); returns {future: job}."""
+    return {client.submit(execute_run, job, key=f"run-{job['name']}-{uuid.uuid4().hex[:6]}",
+                          pure=False): job for job in jobs}
+
+
+def result_of(future, job, retries=1):
+    """The record of a finished future; a run whose worker died (or that never reported)
+    is recorded as failed with the reason."""
+    from distributed import KilledWorker
+    args = (job["out"], job["name"], job["params"], job["seed"])
+    folder = job.get("folder", "runs")
+    try:
+        return future.result()
+    except KilledWorker as exc:
+        return record_failure(*args, f"worker died running it ({exc})", retries + 1, folder)
+    except Exception as exc:   # the run never reported: record why
+        return record_failure(*args, f"{type(exc).__name__}: {exc}", folder=folder)
+
+
+def prepare_workers(client):
+    """Make every worker (restarted ones too) import Brian2 in its main thread: the runs
+    and the compiler flags of their records need it."""
+    client.register_plugin(PrepareWorker(), name=PrepareWorker.name)
 
 
 # ---------------------------------------------------------------- the driver
@@ -254,36 +282,25 @@ def pending_runs(sweep, out, retry_failed=False):
 def _submit(client, sweep, todo, out, retries, cache_root):
     """Submit one :func:`execute_run` per run; returns {future: run}."""
     metrics = [[m.name, m.field, m.invert] for m in sweep.metrics]
-    futures = {}
-    for r in todo:
-        job = {"out": str(out.resolve()), "name": r.name, "task": sweep.task,
-               "base": sweep.base, "params": r.params, "seed": r.seed, "metrics": metrics,
-               "isolation": sweep.isolation, "timeout_s": sweep.timeout_s,
-               "retries": int(retries), "cache_root": cache_root}
-        f = client.submit(execute_run, job, key=f"run-{r.name}-{uuid.uuid4().hex[:6]}",
-                          pure=False)
-        futures[f] = r
-    return futures
+    jobs = {r.name: r for r in todo}
+    futures = submit_runs(client, [
+        {"out": str(out.resolve()), "name": r.name, "task": sweep.task,
+         "base": sweep.base, "params": r.params, "seed": r.seed, "metrics": metrics,
+         "isolation": sweep.isolation, "timeout_s": sweep.timeout_s,
+         "retries": int(retries), "cache_root": cache_root} for r in todo])
+    return {f: (job, jobs[job["name"]]) for f, job in futures.items()}
 
 
 def _collect(futures, out, retries, progress):
     """Wait for every run; a run whose worker died is recorded as failed.  Returns the
     number of runs that came back."""
-    from distributed import KilledWorker, as_completed
+    from distributed import as_completed
 
     from mlmp_brian.progress import bar
     done = failed = 0
     with bar(len(futures), unit="run", enabled=progress) as shown:
         for f in as_completed(futures):
-            r = futures[f]
-            try:
-                rec = f.result()
-            except KilledWorker as exc:
-                rec = record_failure(out, r.name, r.params, r.seed,
-                                     f"worker died running it ({exc})", retries + 1)
-            except Exception as exc:   # the run never reported: record why
-                rec = record_failure(out, r.name, r.params, r.seed,
-                                     f"{type(exc).__name__}: {exc}")
+            rec = result_of(f, futures[f][0], retries)
             if rec.get("status") == "done":
                 done += 1
             else:
@@ -327,9 +344,7 @@ def run_sweep(sweep, out, workers=None, scheduler=None, retries=1, retry_failed=
         with dask_client(workers, scheduler, retries) as client:
             log(f"dask: {len(client.scheduler_info().get('workers', {}))} workers, "
                 f"dashboard: {dashboard(client)}")
-            # every worker imports Brian2 (restarted ones too): the runs and the
-            # compiler flags of their records need it, off the main thread
-            client.register_plugin(PrepareWorker(), name=PrepareWorker.name)
+            prepare_workers(client)
             futures = _submit(client, sweep, todo, out, retries, cache_root)
             stats["executed"] = _collect(futures, out, retries, progress)
     table = aggregate(sweep, out)

@@ -202,7 +202,7 @@ class WalkTask:
 
     name = "walk"
     base_keys = {"scenario", "network", "duration", "set", "push", "slope", "reflex",
-                 "phase_resetting", "slope_modulation"}
+                 "phase_resetting", "slope_modulation", "sole_spin", "at"}
     #: the loop's switches (the WalkOptions fields of the same names)
     switches = ("reflex", "phase_resetting", "slope_modulation")
     option_keys = {"scenario", "slope", "duration", "push.force", "push.duration",
@@ -224,6 +224,9 @@ class WalkTask:
             if key in base:
                 flag(base[key], source, f"base.{key}")
         table(base.get("set", {}), source, "base.set", "{ 'RG.sigma_s' = 4.6 }")
+        if "sole_spin" in base:
+            number(base["sole_spin"], source, "base.sole_spin", minimum=0, unit="m")
+        self._check_schedule(base.get("at", []), source)
         push = base.get("push", [])
         if not isinstance(push, list):
             raise InputError("expected a list of 'N:DURATION:TIME[:DIR]' strings", source,
@@ -233,6 +236,18 @@ class WalkTask:
                 parse_push(str(p))
             except InputError as exc:
                 raise InputError(exc.message, source, f"base.push[{n}]") from None
+
+    @staticmethod
+    def _check_schedule(items, source):
+        """``at = ["TIME:KEY=VALUE", ...]``: descending-control changes (``mlmp walk --at``)."""
+        from mlmp_brian.loop.schedule import parse_schedule
+        if not isinstance(items, list):
+            raise InputError("expected a list of 'TIME:KEY=VALUE' strings", source, "base.at")
+        for n, item in enumerate(items):
+            try:
+                parse_schedule(str(item))
+            except InputError as exc:
+                raise InputError(exc.message, source, f"base.at[{n}]") from None
 
     def _networks(self, base, values, source):
         """The network files the runs use: the base's, else each swept scenario's."""
@@ -302,6 +317,7 @@ class WalkTask:
             duration=None if duration is None else float(duration),
             slope=None if slope is None else float(slope),
             pushes=pushes or None, seed=int(seed), settings=list(sets.items()),
+            sole_spin=base.get("sole_spin"), schedule=[str(x) for x in base.get("at", [])],
             **{k: params.get(k, base.get(k)) for k in self.switches})
 
     def run(self, base, params, seed, run_dir, timeout_s=None):
