@@ -80,6 +80,7 @@ def plot_convergence(frame, tune, path):
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
     col = "score" if "score" in frame else tune.score.objectives[0].name
     maximize = tune.score.objectives[0].direction == "maximize"
     fig, ax = plt.subplots(figsize=(6, 4))
@@ -94,6 +95,7 @@ def plot_convergence(frame, tune, path):
         ax.plot(gens, so_far.loc[gens], "o-", label="best so far")
         ax.plot(gens, by.median().loc[gens], "s--", label="median of the generation")
         ax.legend()
+        ax.xaxis.set_major_locator(MaxNLocator(integer=True))
     ax.set_xlabel("generation")
     ax.set_ylabel(col)
     ax.set_title(f"{tune.name}: {tune.sampler}, {len(frame)} trials")
@@ -104,7 +106,8 @@ def plot_convergence(frame, tune, path):
 
 
 def plot_importance(study, tune, path):
-    """Optuna's parameter importances (fANOVA); too few trials are said on the plot."""
+    """Optuna's parameter importances (fANOVA, seeded with the tune file's seed); too few
+    trials are said on the plot."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -112,7 +115,9 @@ def plot_importance(study, tune, path):
     fig, ax = plt.subplots(figsize=(6, 1.2 + 0.5 * len(tune.parameters)))
     try:
         target = (lambda t: t.values[0]) if tune.score.multi else None
-        imp = optuna.importance.get_param_importances(study, target=target)
+        imp = optuna.importance.get_param_importances(
+            study, target=target,
+            evaluator=optuna.importance.FanovaImportanceEvaluator(seed=tune.seed))
         if not imp:
             raise ValueError("no importance computed")
         keys = list(imp)[::-1]

@@ -45,6 +45,17 @@ def _loop(client, study, tune, expanded, out, budget, retries, cache_root, shown
         run_generation(client, study, tune, batch, jobs_of, on_told)
 
 
+def _optimiser_versions():
+    from importlib import metadata
+    out = {}
+    for name in ("optuna", "cmaes", "sqlalchemy"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
+
+
 def write_outputs(study, tune, out, command):
     """``trials.parquet``, ``convergence.png``, ``importance.png``, ``best.toml``; returns
     (frame, paths)."""
@@ -124,6 +135,7 @@ def run_tune(tune, out, workers=None, scheduler=None, storage=None, trials=None,
             result, tune_file=str(Path(tune.path).resolve()), tune_text=tune.text,
             command=command, storage=url, x0=x0, x0_from=x0_from,
             provenance=provenance(seed=tune.seed, parameters=result["best_params"],
-                                  sampler=tune.sampler, population=tune.population)))
+                                  sampler=tune.sampler, population=tune.population,
+                                  optimiser=_optimiser_versions())))
     return result
 
