@@ -326,21 +326,30 @@ def test_killing_a_worker_mid_trial_loses_no_trial(tmp_path):
     from mlmp_brian.tune import run_tune
     cache = os.environ.get("MLMP_TEST_SWEEP_CACHE", default_cache_root())
     tune = load_tune(_write(tmp_path, GOOD.replace("seeds = [0]", "seeds = [0, 1]")))
+    check_tune(tune)     # Brian2 is imported in the main thread (its signal handler)
     out = tmp_path / "out"
     result = {}
+
+    def study():
+        try:
+            result.update(run_tune(tune, out, scheduler=cluster.scheduler_address,
+                                   cache_root=cache, progress=False, log=lambda m: None))
+        except Exception as exc:     # shown by the assertion below
+            result["error"] = repr(exc)
+
     with LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
                       dashboard_address=":0") as cluster, Client(cluster) as client:
-        t = threading.Thread(target=lambda: result.update(run_tune(
-            tune, out, scheduler=cluster.scheduler_address, cache_root=cache, progress=False,
-            log=lambda m: None)))
+        t = threading.Thread(target=study)
         t.start()
         deadline = time.time() + 240
-        while len(_walk_results(out)) < 2 and time.time() < deadline:
+        while len(_walk_results(out)) < 2 and time.time() < deadline and not result:
             time.sleep(0.2)
+        assert "error" not in result, result
         assert len(_walk_results(out)) < 8, "the study ended before the kill"
         os.kill(list(client.run(os.getpid).values())[0], signal.SIGKILL)
         t.join(400)
         assert not t.is_alive()
+    assert "error" not in result, result
     assert result["trials"] == 4 and result["running"] == 0
     assert result["complete"] + result["failed"] == 4
     before = _walk_results(out)

@@ -106,8 +106,8 @@ def plot_convergence(frame, tune, path):
 
 
 def plot_importance(study, tune, path):
-    """Optuna's parameter importances (fANOVA, seeded with the tune file's seed); too few
-    trials are said on the plot."""
+    """Optuna's parameter importances (its default evaluator, PED-ANOVA, deterministic);
+    too few trials, or any other reason it cannot be computed, is said on the plot."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
@@ -115,15 +115,13 @@ def plot_importance(study, tune, path):
     fig, ax = plt.subplots(figsize=(6, 1.2 + 0.5 * len(tune.parameters)))
     try:
         target = (lambda t: t.values[0]) if tune.score.multi else None
-        imp = optuna.importance.get_param_importances(
-            study, target=target,
-            evaluator=optuna.importance.FanovaImportanceEvaluator(seed=tune.seed))
+        imp = optuna.importance.get_param_importances(study, target=target)
         if not imp:
             raise ValueError("no importance computed")
         keys = list(imp)[::-1]
         ax.barh(keys, [imp[k] for k in keys])
-        ax.set_xlabel("importance (fANOVA, sums to 1)")
-    except (ValueError, RuntimeError, ZeroDivisionError) as exc:
+        ax.set_xlabel("importance (Optuna PED-ANOVA, sums to 1)")
+    except Exception as exc:    # a plot never fails the study
         done = sum(t.state.name == "COMPLETE" for t in study.get_trials(deepcopy=False))
         ax.text(0.5, 0.5, f"too few trials for importances ({done} complete):\n"
                 f"{str(exc)[:80]}", ha="center", va="center", transform=ax.transAxes,

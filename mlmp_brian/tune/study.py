@@ -130,6 +130,13 @@ def next_batch(study, tune, budget):
     TrialState = _states()
     trials = study.get_trials(deepcopy=False)
     running = [t for t in trials if t.state == TrialState.RUNNING]
+    for t in [t for t in running if set(t.params) != set(tune.keys)]:
+        # killed between creating the trial and storing its parameters: nothing to resume
+        study._storage.set_trial_user_attr(t._trial_id, ATTR_REASON, "interrupted before "
+                                           "its parameters were stored")
+        study.tell(t.number, state=TrialState.FAIL, skip_if_finished=True)
+        running.remove(t)
+        trials = study.get_trials(deepcopy=False)
     ended = sum(t.state in (TrialState.COMPLETE, TrialState.FAIL) for t in trials)
     n_new = min(tune.population - len(running), budget - ended - len(running))
     generation = 1 + max([t.user_attrs.get(ATTR_GENERATION, -1) for t in trials], default=-1)
