@@ -12,11 +12,15 @@ database (ask and tell, timed around the calls), the outputs, and everything
 that is not a walk (wall time on one worker minus the walks' time inside the
 worker, which includes the cluster's start-up and the scheduling).
 
-The Brian2 code is compiled before timing (one untimed walk here; the workers'
-caches under ``--cache-dir`` are warm after any earlier sweep or study).
+The Brian2 code is compiled before timing: an untimed warm-up study of short
+walks on ``--workers`` workers fills every worker's cache under ``--cache-dir``.
+The load average is printed before and after: on a machine whose cores are busy
+with other work, the walks inside the workers slow down on the many-worker side
+(compare "walks per trial" of the two sides) and the ratio says so.
 """
 import argparse
 import json
+import os
 import shutil
 import sys
 import tempfile
@@ -102,8 +106,11 @@ def main(argv=None):
         path.write_text(TEXT.format(trials=args.trials, population=args.population,
                                     duration=args.duration,
                                     seeds=", ".join(str(s) for s in range(args.seeds))))
-        from mlmp_brian.experiments.walk import WalkOptions, run_walk
-        run_walk(WalkOptions(scenario="flat", duration=0.5), work / "warm")   # compile
+        warm = work / "warm.toml"       # compile on every worker, untimed
+        warm.write_text(TEXT.format(trials=args.workers, population=max(2, args.workers),
+                                    duration=0.5, seeds="0"))
+        one_side(warm, work / "warm", args.workers, args.cache_dir)
+        load0 = os.getloadavg()
 
         w1, walks1, t1, r1 = one_side(path, work / "one", 1, args.cache_dir)
         wn, walksn, tn, rn = one_side(path, work / "many", args.workers, args.cache_dir)
@@ -117,8 +124,8 @@ def main(argv=None):
         print(f"1 worker               : {w1:8.2f} s  {per_hour_1:8.1f} trials/hour")
         print(f"{args.workers} workers              : {wn:8.2f} s  {per_hour_n:8.1f} trials/hour")
         print(f"ratio                  : {per_hour_n / per_hour_1:8.2f}  (goal >= 1.8 on 2)")
-        print(f"walks per trial        : {walk_per_trial:8.2f} s  (inside the worker, 1-worker "
-              "side)")
+        print(f"walks per trial        : {walk_per_trial:8.2f} s (1 worker), {walksn / n:.2f} s "
+              f"({args.workers} workers), inside the workers")
         print(f"ask + tell per trial   : {tuner:8.3f} s  = {100 * tuner / walk_per_trial:5.2f} % "
               "of the walks' time (goal < 5 %)")
         print(f"outputs (once per run) : {t1['outputs']:8.2f} s  = "
@@ -126,6 +133,8 @@ def main(argv=None):
         print(f"all but the walks      : {(w1 - walks1) / n:8.2f} s per trial = "
               f"{100 * (w1 - walks1) / walks1:5.2f} %  (1 worker: cluster start, scheduling, "
               "ask/tell, outputs)")
+        print(f"load average           : {load0[0]:.2f} before, {os.getloadavg()[0]:.2f} after "
+              f"({os.cpu_count()} cores)")
     finally:
         shutil.rmtree(work, ignore_errors=True)
 

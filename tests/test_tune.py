@@ -247,10 +247,12 @@ def test_rerun_completes_running_trials_and_writes_everything(tmp_path):
     again = open_study(tune, default_storage(out), {"HipPitch.PF.alpha": 0.02,
                                                     "RG.tau_m": 0.07})
     batch = next_batch(again, tune, budget=4)
-    assert [t.number for t in batch] == [1, 2]        # the survivor, topped up to 2
+    assert [t.number for t in batch] == [1]           # the survivor first, alone
     assert batch[0].params == first[1].params
     tell(again, batch[0], _fake_walks(tune, batch[0], out, status="failed"), tune)
-    tell(again, batch[1], _fake_walks(tune, batch[1], out, steps=0), tune)
+    batch = next_batch(again, tune, budget=3)
+    assert [t.number for t in batch] == [2]           # then new trials, within the budget
+    tell(again, batch[0], _fake_walks(tune, batch[0], out, steps=0), tune)
     frame, paths = write_outputs(again, tune, out, "mlmp tune t.toml --out out")
     assert list(frame["state"]) == ["COMPLETE", "FAIL", "COMPLETE", "RUNNING"][:len(frame)]
     assert frame.loc[1, "reason"].startswith("walk flat-seed=0: crash")

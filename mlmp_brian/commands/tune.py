@@ -51,6 +51,18 @@ def register(sub):
     p.set_defaults(func=run)
 
 
+def _command(args):
+    """The command as typed (for best.toml's header), else rebuilt from the options."""
+    import shlex
+    import sys
+    argv = sys.argv[1:]
+    if "tune" in argv and args.file in argv:
+        return "mlmp " + shlex.join(argv[argv.index("tune"):])
+    extra = [f"--{k.replace('_', '-')}={v}" for k, v in vars(args).items()
+             if k in ("workers", "scheduler", "storage", "trials") and v is not None]
+    return shlex.join(["mlmp", "tune", args.file, "--out", args.out] + extra)
+
+
 def run(args):
     import sys
     from mlmp_brian.errors import InputError
@@ -79,7 +91,7 @@ def run(args):
     def log(msg):
         print(msg, file=sys.stderr, flush=True)
 
-    command = " ".join(["mlmp tune"] + sys.argv[2:]) if len(sys.argv) > 2 else "mlmp tune"
+    command = _command(args)
     result = run_tune(tune, args.out, workers=args.workers, scheduler=args.scheduler,
                       storage=args.storage, trials=args.trials, retries=args.retries,
                       cache_root=args.cache_dir, command=command, log=log)

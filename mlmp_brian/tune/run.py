@@ -108,7 +108,7 @@ def run_tune(tune, out, workers=None, scheduler=None, storage=None, trials=None,
     from mlmp_brian.sweep_run import dask_client, default_cache_root, prepare_workers
     expanded = check_tune(tune)        # before anything is created
     x0, x0_from = initial_point(tune)
-    out = output_folder(out)
+    out = Path(output_folder(out)).resolve()
     budget = int(trials or tune.trials)
     url = storage or default_storage(out)
     study = open_study(tune, url, x0)

@@ -79,8 +79,10 @@ def open_study(tune, storage, x0):
         study = optuna.create_study(study_name=tune.name, storage=storage,
                                     load_if_exists=True, directions=tune.score.directions,
                                     sampler=make_sampler(tune, x0))
-    except (ValueError, ImportError) as exc:
-        raise InputError(f"cannot open the study: {exc}", "--storage") from None
+    except Exception as exc:   # a bad URL, a missing driver, a database that refuses
+        first = str(exc).splitlines()[0] if str(exc) else ""
+        raise InputError(f"cannot open the study in {storage}: {type(exc).__name__}: "
+                         f"{first}", "--storage") from None
     stored = study.user_attrs.get("search")
     if stored is None:
         study.set_user_attr("search", _search(tune))
@@ -125,8 +127,9 @@ def _states():
 
 
 def next_batch(study, tune, budget):
-    """The trials to run now: those left RUNNING by an earlier process, topped up with
-    new ones (asked now) to a generation of ``population``, within ``budget``."""
+    """The trials to run now: those left RUNNING by an earlier process (alone, so that
+    their sampler generation completes before the next is asked), else a new generation
+    of ``population`` trials (asked now), within ``budget``."""
     TrialState = _states()
     trials = study.get_trials(deepcopy=False)
     running = [t for t in trials if t.state == TrialState.RUNNING]
@@ -137,8 +140,10 @@ def next_batch(study, tune, budget):
         study.tell(t.number, state=TrialState.FAIL, skip_if_finished=True)
         running.remove(t)
         trials = study.get_trials(deepcopy=False)
+    if running:
+        return running
     ended = sum(t.state in (TrialState.COMPLETE, TrialState.FAIL) for t in trials)
-    n_new = min(tune.population - len(running), budget - ended - len(running))
+    n_new = min(tune.population, budget - ended)
     generation = 1 + max([t.user_attrs.get(ATTR_GENERATION, -1) for t in trials], default=-1)
     dists = distributions(tune)
     new = []
