@@ -367,3 +367,38 @@ def test_killing_a_worker_mid_trial_loses_no_trial(tmp_path):
                         log=lambda m: None)
     assert extended["trials"] == 6 and extended["told_here"] == 2
     assert all(v == before[k] for k, v in _walk_results(out).items() if k in before)
+
+
+MULTI = GOOD.replace('sampler = "cmaes"', 'sampler = "nsga2"').replace(
+    'weights = { distance_m = 10.0, lateral_drift_m = -5.0 }',
+    'objectives = [ { name = "far", weights = { distance_m = 1 } },\n'
+    '  { name = "straight", weights = { lateral_drift_m = 1 }, direction = "minimize" } ]')
+
+
+@pytest.mark.parametrize("text, columns", [
+    (MULTI, ["far", "straight"]),
+    (GOOD.replace('sampler = "cmaes"', 'sampler = "tpe"'), ["score"]),
+    (GOOD.replace('sampler = "cmaes"', 'sampler = "random"'), ["score"]),
+    # CMA-ES on one parameter: Optuna 5.1 runs the full CMA on 1-D
+    (GOOD.replace('"RG.tau_m" = { low = 0.05, high = 0.1, log = true }', ''), ["score"])])
+def test_every_sampler_runs_generations_and_writes_its_table(tmp_path, text, columns):
+    from mlmp_brian.tune.run import write_outputs
+    from mlmp_brian.tune.study import default_storage, next_batch, open_study, tell
+    tune = load_tune(_write(tmp_path, text))
+    check_tune(tune)
+    out = tmp_path / "out"
+    out.mkdir()
+    study = open_study(tune, default_storage(out), {p.key: p.low for p in tune.parameters})
+    for _ in range(2):
+        for t in next_batch(study, tune, budget=4):
+            tell(study, t, _fake_walks(tune, t, out, distance_m=t.params[
+                "HipPitch.PF.alpha"]), tune)
+    frame, paths = write_outputs(study, tune, out, "mlmp tune t.toml --out out")
+    assert list(frame["state"]) == ["COMPLETE"] * 4 and set(columns) <= set(frame)
+    assert list(frame["generation"]) == [0, 0, 1, 1]
+    if tune.sampler == "cmaes":
+        assert list(frame["cma_generation"]) == [0, 0, 1, 1]
+    assert (out / "best.toml").is_file()
+    if tune.score.multi:    # the best in the first objective
+        best = int(frame.loc[frame["far"].idxmax(), "number"])
+        assert f"# trial {best}, generation" in (out / "best.toml").read_text()
