@@ -19,7 +19,8 @@ from mlmp_brian.tune.study import (default_storage, next_batch, open_study, run_
 def _progress_text(study, tune):
     from optuna.trial import TrialState
     trials = study.get_trials(deepcopy=False)
-    ok = [t for t in trials if t.state == TrialState.COMPLETE and not t.user_attrs.get("infeasible")]
+    ok = [t for t in trials
+          if t.state == TrialState.COMPLETE and not t.user_attrs.get("infeasible")]
     maximize = tune.score.objectives[0].direction == "maximize"
     best = (max if maximize else min)((t.values[0] for t in ok), default=None)
     return {"best": "none" if best is None else f"{best:.4g}",
@@ -115,8 +116,9 @@ def run_tune(tune, out, workers=None, scheduler=None, storage=None, trials=None,
     cache_root = str(cache_root or default_cache_root())
     t0 = time.perf_counter()
     done_before = sum(t.state.name in ("COMPLETE", "FAIL") for t in study.get_trials())
-    log(f"tune {tune.name}: {tune.sampler}, {budget} trials of {sum(len(w.seeds) for w in tune.walks)}"
-        f" walks, {done_before} finished before; study {url}")
+    walks = sum(len(w.seeds) for w in tune.walks)
+    log(f"tune {tune.name}: {tune.sampler}, {budget} trials of {walks} walks, {done_before} "
+        f"finished before; study {url}")
     told = []
     try:
         if done_before < budget:

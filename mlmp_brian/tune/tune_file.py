@@ -139,7 +139,7 @@ def _parameter(key, spec, src):
     return Parameter(key, low, high, log, init)
 
 
-def _walk(n, w, head_network, base, src):
+def _walk(n, w, base, src):
     """One [[walks]] entry -> :class:`Walk` (its options checked by the walk task later)."""
     from mlmp_brian.scenarios import get_scenario
     where = f"walks[{n}]"
@@ -266,7 +266,7 @@ def load_tune(path):
     if not isinstance(walks, list) or not walks:
         raise InputError("the battery is empty: expected [[walks]] tables (scenario, "
                          "duration, seeds)", src, "walks")
-    walks = [_walk(n, w, head["network"], base, src) for n, w in enumerate(walks)]
+    walks = [_walk(n, w, base, src) for n, w in enumerate(walks)]
     names = [w.name for w in walks]
     for n, w in enumerate(walks):
         if names.count(w.name) > 1:
