@@ -21,7 +21,8 @@ from mlmp_brian.models import check_value, load_model
 from mlmp_brian.network_expand import (COUPLING_KEYS, JOINT_KEYS, derived_range,
                                        expand_couplings, expand_joints, read_network,
                                        without_removed)
-from mlmp_brian.network_tables import read_body, read_programs, read_reset, read_startup
+from mlmp_brian.network_tables import (program_override, read_body, read_programs,
+                                       read_reset, read_startup)
 from mlmp_brian.resources import find_network, networks_dir
 from mlmp_brian.signals import parse_signal
 from mlmp_brian.validate import (check_keys, choice, get_number, number, parse_number,
@@ -336,10 +337,14 @@ def _coupling(c, joints, models, path, where):
 
 
 def apply_overrides(spec, overrides, source="--set"):
-    """Apply ``{"POP.param": v, "JOINT.POP.param": v, "JOINT.M": v}`` to a spec."""
+    """Apply ``{"POP.param": v, "JOINT.POP.param": v, "JOINT.M": v}`` to a spec, and
+    motor-program values ``programs.NAME.joints.JOINT.PF.param`` /
+    ``...SN.ROLE.param`` (:func:`~mlmp_brian.network_tables.program_override`)."""
     for key, value in overrides.items():
         parts = key.split(".")
-        if len(parts) == 2 and parts[0] in POPULATIONS:
+        if parts[0] == "programs":
+            program_override(spec, key, value, source)
+        elif len(parts) == 2 and parts[0] in POPULATIONS:
             pop, name = parts
             spec.parameters.setdefault(pop, {})[name] = _override(spec, pop, name, value,
                                                                   source, key)
@@ -354,7 +359,8 @@ def apply_overrides(spec, overrides, source="--set"):
             j = spec.joint(parts[0])
             setattr(j, parts[1], float(parse_number(value, source, key)))
         else:
-            raise InputError("expected POP.param, JOINT.POP.param or JOINT.M (POP one of "
+            raise InputError("expected POP.param, JOINT.POP.param, JOINT.M, JOINT.posture or "
+                             "programs.NAME.joints.JOINT.PF.param (POP one of "
                              f"{', '.join(POPULATIONS)})", source, key)
 
 
@@ -369,11 +375,18 @@ def _override(spec, pop, name, value, source, key):
 def expand_key(spec, key, source="--set"):
     """Expand a key whose joint part is a glob into one key per matching joint."""
     parts = key.split(".")
+    at = None
     if len(parts) == 3 or (len(parts) == 2 and parts[1] in ("M", "posture")):
-        if any(ch in parts[0] for ch in "*?["):
-            names = fnmatch.filter(spec.joint_names, parts[0])
-            if not names:
-                raise InputError(f"no joint matches {parts[0]!r}; joints: "
-                                 f"{', '.join(spec.joint_names)}", source, key)
-            return [".".join([n] + parts[1:]) for n in names]
-    return [key]
+        at = 0
+    elif parts[0] == "programs" and len(parts) >= 6 and parts[2] == "joints":
+        at = 3      # programs.NAME.joints.JOINT...: the joints the program sets
+    if at is None or not any(ch in parts[at] for ch in "*?["):
+        return [key]
+    pool = spec.joint_names
+    if at == 3 and parts[1] in spec.programs:
+        pool = list(spec.programs[parts[1]]["joints"])
+    names = fnmatch.filter(pool, parts[at])
+    if not names:
+        raise InputError(f"no joint matches {parts[at]!r}; joints: {', '.join(pool)}",
+                         source, key)
+    return [".".join(parts[:at] + [n] + parts[at + 1:]) for n in names]

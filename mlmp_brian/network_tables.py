@@ -15,7 +15,7 @@ import numpy as np
 from mlmp_brian.errors import InputError
 from mlmp_brian.signals import TRIGGER_SIGNALS
 from mlmp_brian.validate import (check_keys, choice, flag, get_flag, get_number, key_in,
-                                 require, strings, table)
+                                 parse_number, require, strings, table)
 
 _RESET_KEYS = {"amplitude", "duration", "start", "min_interval", "landing_left",
                "start_delay", "at_landing"}
@@ -184,3 +184,45 @@ def _program_joint(jd, joint, patterns, models, src, where):
         check_keys(table(params, src, w, example), sn_known, src, w)
         gains[role] = {k: get_number(params, k, src, w) for k in params}
     return (jd["pattern"], int(direction), shape, gains)
+
+
+def program_override(spec, key, value, source="--set"):
+    """Set one value of a motor program, as ``--set`` gives it.
+
+    ``programs.NAME.joints.JOINT.PF.param`` (a PF parameter the program gives the
+    joint at the switch) or ``programs.NAME.joints.JOINT.SN.ROLE.param`` (the
+    program's gating of one sensory neuron).  The joint must be one the program
+    sets; the value is a number in the model's units.
+    """
+    parts = key.split(".")
+    shape_ok = len(parts) == 6 and parts[4] == "PF"
+    gate_ok = len(parts) == 7 and parts[4] == "SN"
+    if parts[2:3] != ["joints"] or not (shape_ok or gate_ok):
+        raise InputError("expected programs.NAME.joints.JOINT.PF.param or "
+                         "programs.NAME.joints.JOINT.SN.ROLE.param", source, key)
+    pname, jname = parts[1], parts[3]
+    if pname not in spec.programs:
+        raise InputError(f"the network has no motor program {pname!r}; it has "
+                         f"{', '.join(spec.programs) or 'none'}", source, key)
+    settings = spec.programs[pname]["joints"]
+    if jname not in settings:
+        raise InputError(f"program {pname!r} sets no joint {jname!r}; it sets "
+                         f"{', '.join(settings)}", source, key)
+    v = parse_number(value, source, key)
+    _pattern, _direction, shape, gains = settings[jname]    # shared with mirrored_joints
+    if shape_ok:
+        known = set(spec.models["PF"].parameters) - {"n_in"}    # n_in is the builder's
+        if parts[5] not in known:
+            raise InputError(f"unknown PF parameter {parts[5]!r}; expected one of "
+                             f"{', '.join(sorted(known))}", source, key)
+        shape[parts[5]] = v
+        return
+    role, name = parts[5], parts[6]
+    roles = spec.joint(jname).sensors
+    if role not in roles:
+        raise InputError(f"joint {jname} has no sensory neuron {role!r}; it has "
+                         f"{', '.join(roles) or 'none'}", source, key)
+    if name not in spec.models["SN"].parameters:
+        raise InputError(f"unknown SN parameter {name!r}; expected one of "
+                         f"{', '.join(sorted(spec.models['SN'].parameters))}", source, key)
+    gains.setdefault(role, {})[name] = v

@@ -5,7 +5,8 @@ Each searched key becomes the network-file entry that ``--set`` would change
 ``--set`` does, replaces the per-joint values of that parameter); a joint's key
 goes to its own table, ``[joints.NAME]``, or for a side of a mirrored pair to
 ``[joints.PAIR.left]`` / ``[joints.PAIR.right]``, as ``parameters.POP.param``,
-``M`` or ``posture`` (with the base's ``range``, which ``--set posture`` keeps).
+``M`` or ``posture`` (with the base's ``range``, which ``--set posture`` keeps);
+a motor program's value to ``[programs.NAME.joints.JOINT.PF]`` or ``[....SN.ROLE]``.
 ``load_network(best.toml)`` equals ``load_network(base, overrides=values)``.
 """
 from pathlib import Path
@@ -35,7 +36,9 @@ def entries(spec, raw_joints, values):
     out = {}
     for key, v in values.items():
         parts = key.split(".")
-        if len(parts) == 2 and parts[0] in POPULATIONS:
+        if parts[0] == "programs":   # [programs.NAME.joints.JOINT.PF] / [....SN.ROLE]
+            out.setdefault(tuple(parts[:-1]), {})[parts[-1]] = repr(float(v))
+        elif len(parts) == 2 and parts[0] in POPULATIONS:
             pop, name = parts
             text = _text(v, spec.models[pop].parameters[name])
             out.setdefault(("parameters", pop), {})[name] = text

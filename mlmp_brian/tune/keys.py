@@ -55,6 +55,10 @@ def _si(q):
 def base_value(spec, key):
     """The circuit's value (SI float) of one expanded ``--set`` key, or None."""
     parts = key.split(".")
+    if parts[0] == "programs":       # programs.NAME.joints.JOINT.PF.p / ...SN.ROLE.p
+        _pattern, _direction, shape, gains = spec.programs[parts[1]]["joints"][parts[3]]
+        own = shape if parts[4] == "PF" else gains.get(parts[5], {})
+        return own.get(parts[-1])
     if len(parts) == 2 and parts[0] in POPULATIONS:
         pop, name = parts
         value = spec.parameters.get(pop, {}).get(name, spec.models[pop].parameters.get(name))
