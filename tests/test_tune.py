@@ -402,3 +402,22 @@ def test_every_sampler_runs_generations_and_writes_its_table(tmp_path, text, col
     if tune.score.multi:    # the best in the first objective
         best = int(frame.loc[frame["far"].idxmax(), "number"])
         assert f"# trial {best}, generation" in (out / "best.toml").read_text()
+
+
+def test_check_needs_no_out_but_a_run_does(tmp_path, capsys, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    assert cli.main(["tune", "example", "--check"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["tune"] == "example"
+    assert cli.main(["tune", "example"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0]
+    assert list(tmp_path.iterdir()) == []            # nothing created
+
+
+def test_the_push_tune_file_searches_the_recovery_program():
+    tune = load_tune("nao_walking_push")
+    expanded = check_tune(tune)
+    keys = {k for e in expanded.values() for v in e.values() for k in v}
+    assert "programs.recovery.joints.LHipPitch.PF.alpha_MLR" in keys
+    assert {"programs.recovery.joints.LAnklePitch.SN.VF.alpha",
+            "programs.recovery.joints.RAnklePitch.SN.VF.alpha"} <= keys

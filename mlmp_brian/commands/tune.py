@@ -7,7 +7,7 @@ examples:
   mlmp tune example --out /tmp/ex --workers 2 --trials 24           # continue, larger budget
   mlmp tune big.toml --out /shared/big --scheduler tcp://head:8786 \\
       --storage postgresql://user@db/tune
-  mlmp tune big.toml --out /tmp/x --check                           # validate only
+  mlmp tune big.toml --check                                        # validate only
 
 Each generation (population trials) is asked at once and all its walks run on
 Dask at the same time; each walk writes DIR/runs/trial-NNNN/WALK-seed=S/
@@ -30,7 +30,8 @@ def register(sub):
                        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", metavar="FILE", help="tune file (TOML) or name of a shipped one "
                                                 "(networks/tunes/NAME.toml)")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (required unless --check)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -76,6 +77,9 @@ def run(args):
         raise InputError("expected N >= 1", "--trials")
     if args.retries < 0:
         raise InputError("expected K >= 0", "--retries")
+    if args.out is None and not args.check:
+        raise InputError("expected an output folder (--out DIR; only --check runs without)",
+                         "--out")
     tune = load_tune(args.file)
     if args.check:
         expanded = check_tune(tune)

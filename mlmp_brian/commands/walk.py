@@ -56,7 +56,8 @@ def register(subparsers):
                              "nao_walking_push for push)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a network value: POP.param, JOINT.POP.param, JOINT.M, "
-                             "JOINT.posture (JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
+                             "JOINT.posture, programs.NAME.joints.JOINT.PF.param (JOINT may be a "
+                             "glob: '*AnklePitch.PF.theta_MLR=0.1')")
     parser.add_argument("--at", action="append", default=[], metavar="TIME:KEY=VALUE",
                         help="change a descending control during the run, e.g. "
                              "'10:*AnklePitch.PF.theta_MLR=0.15'; repeatable")

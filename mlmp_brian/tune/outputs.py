@@ -112,7 +112,8 @@ def plot_importance(study, tune, path):
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
     import optuna
-    fig, ax = plt.subplots(figsize=(6, 1.2 + 0.5 * len(tune.parameters)))
+    fig, ax = plt.subplots(figsize=(6.5, 1.4 + 0.5 * len(tune.parameters)),
+                           layout="constrained")   # long key names: the title over the figure
     try:
         target = (lambda t: t.values[0]) if tune.score.multi else None
         imp = optuna.importance.get_param_importances(study, target=target)
@@ -127,8 +128,7 @@ def plot_importance(study, tune, path):
                 f"{str(exc)[:80]}", ha="center", va="center", transform=ax.transAxes,
                 wrap=True)
         ax.set_axis_off()
-    ax.set_title(f"{tune.name}: parameter importance")
-    fig.tight_layout()
+    fig.suptitle(f"{tune.name}: parameter importance")
     _save(fig, path)
     plt.close(fig)
     return Path(path)

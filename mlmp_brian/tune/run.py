@@ -65,9 +65,7 @@ def write_outputs(study, tune, out, command):
     from mlmp_brian.network import load_network
     frame = outputs.trials_frame(study, tune, out)
     paths = {"study": study._storage.url if hasattr(study._storage, "url") else None,
-             "trials": outputs.write_parquet(frame, out / "trials.parquet"),
-             "convergence": outputs.plot_convergence(frame, tune, out / "convergence.png"),
-             "importance": outputs.plot_importance(study, tune, out / "importance.png")}
+             "trials": outputs.write_parquet(frame, out / "trials.parquet")}
     row = outputs.best_row(frame, tune)
     if row is not None:
         spec = load_network(tune.base)
@@ -77,6 +75,9 @@ def write_outputs(study, tune, out, command):
         paths["best"] = write_best(out / "best.toml", tune.base, values,
                                    outputs.best_header(tune, command, row, col),
                                    name=f"{tune.name}-best")
+    # the plots last: the table and best.toml are written whatever a plot does
+    paths["convergence"] = outputs.plot_convergence(frame, tune, out / "convergence.png")
+    paths["importance"] = outputs.plot_importance(study, tune, out / "importance.png")
     return frame, {k: v for k, v in paths.items() if v is not None}
 
 
