@@ -41,3 +41,18 @@ def find_network(name_or_path):
     elif not p.exists() and (networks_dir() / p.name).exists():
         p = networks_dir() / p.name
     return p
+
+
+def find_shipped(folder, name_or_path):
+    """A path, or the name of a file shipped in ``networks/FOLDER/NAME.toml`` (sweeps, tunes)."""
+    p = Path(name_or_path)
+    if not p.exists() and p.suffix == "":
+        shipped = networks_dir() / folder / f"{p.name}.toml"
+        if shipped.is_file():
+            return shipped
+    return p
+
+
+def shipped(folder):
+    """Paths of the files shipped in ``networks/FOLDER/`` (sweeps, tunes)."""
+    return sorted((networks_dir() / folder).glob("*.toml"))

@@ -382,18 +382,13 @@ def check_sweep(sweep):
 
 
 def find_sweep(name_or_path):
-    """A path, or the name of a shipped sweep (``networks/sweeps/NAME.toml``)."""
-    from mlmp_brian.resources import networks_dir
-    p = Path(name_or_path)
-    if not p.exists() and p.suffix == "":
-        shipped = networks_dir() / "sweeps" / f"{p.name}.toml"
-        if shipped.is_file():
-            return shipped
-    return p
+    """A path, or the name of a shipped sweep file (``networks/sweeps/NAME.toml``)."""
+    from mlmp_brian.resources import find_shipped
+    return find_shipped("sweeps", name_or_path)
 
 
 def shipped_sweeps():
     """Paths of the sweep files shipped with the package."""
-    from mlmp_brian.resources import networks_dir
-    return sorted((networks_dir() / "sweeps").glob("*.toml"))
+    from mlmp_brian.resources import shipped
+    return shipped("sweeps")
 

@@ -282,17 +282,12 @@ def load_tune(path):
 
 def find_tune(name_or_path):
     """A path, or the name of a shipped tune file (``networks/tunes/NAME.toml``)."""
-    from mlmp_brian.resources import networks_dir
-    p = Path(name_or_path)
-    if not p.exists() and p.suffix == "":
-        shipped = networks_dir() / "tunes" / f"{p.name}.toml"
-        if shipped.is_file():
-            return shipped
-    return p
+    from mlmp_brian.resources import find_shipped
+    return find_shipped("tunes", name_or_path)
 
 
 def shipped_tunes():
     """Paths of the tune files shipped with the package."""
-    from mlmp_brian.resources import networks_dir
-    return sorted((networks_dir() / "tunes").glob("*.toml"))
+    from mlmp_brian.resources import shipped
+    return shipped("tunes")
 
