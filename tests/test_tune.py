@@ -317,6 +317,7 @@ def _walk_results(out):
             for p in Path(out).glob("runs/trial-*/*/result.json")}
 
 
+@pytest.mark.slow       # 39 s with warm caches, 125 s when its workers compile
 def test_killing_a_worker_mid_trial_loses_no_trial(tmp_path):
     """A tiny CMA-ES study (2 parameters, 1 s walks, 2 generations of 2) on 2 workers;
     one worker is killed while walks run; the rerun accounts for every trial and
