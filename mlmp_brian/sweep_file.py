@@ -40,7 +40,7 @@ import numpy as np
 
 from mlmp_brian.errors import InputError
 from mlmp_brian.tasks import get_task
-from mlmp_brian.validate import check_keys, flag, number, read_toml, table
+from mlmp_brian.validate import check_keys, flag, head_table, number, read_toml, table
 
 _TOP_KEYS = {"sweep", "base", "vary", "plot"}
 _SWEEP_KEYS = {"name", "description", "task", "repeats", "seed", "seeds", "metrics",
@@ -347,10 +347,7 @@ def load_sweep(path, check=True):
     data = read_toml(path, "sweep file")
     src = str(path)
     check_keys(data, _TOP_KEYS, src)
-    head = data.get("sweep")
-    if head is None:
-        raise InputError("missing the [sweep] table (task, metrics, ...)", src, "sweep")
-    check_keys(head, _SWEEP_KEYS, src, "sweep")
+    head = head_table(data, "sweep", _SWEEP_KEYS, src, "task, metrics, ...")
     task = get_task(head.get("task"), src)
     base = check_keys(data.get("base", {}), task.base_keys, src, "base")
     seeds = _seeds(head, src)

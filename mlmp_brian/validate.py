@@ -51,6 +51,14 @@ def check_keys(tbl, allowed, src, where=""):
     return tbl
 
 
+def head_table(data, name, allowed, src, contents):
+    """The file's required ``[name]`` table (``contents`` says what it holds), its keys
+    checked against ``allowed``."""
+    if data.get(name) is None:
+        raise InputError(f"missing the [{name}] table ({contents})", src, name)
+    return check_keys(table(data[name], src, name), allowed, src, name)
+
+
 def require(tbl, names, src, where="", expected=None):
     """Every key of ``names`` is in ``tbl``."""
     for name in names:

@@ -12,7 +12,8 @@ from pathlib import Path
 
 from mlmp_brian.errors import InputError
 from mlmp_brian.sweep_file import NAME_OK
-from mlmp_brian.validate import check_keys, choice, flag, number, read_toml, require, table
+from mlmp_brian.validate import (check_keys, choice, flag, head_table, number, read_toml,
+                                 require, table)
 
 _TOP_KEYS = {"tune", "parameters", "walks", "score"}
 _TUNE_KEYS = {"name", "description", "network", "sampler", "trials", "population", "seed",
@@ -237,10 +238,7 @@ def load_tune(path):
     data = read_toml(path, "tune file")
     src = str(path)
     check_keys(data, _TOP_KEYS, src)
-    head = data.get("tune")
-    if head is None:
-        raise InputError("missing the [tune] table (network, sampler, trials, ...)", src, "tune")
-    check_keys(table(head, src, "tune"), _TUNE_KEYS, src, "tune")
+    head = head_table(data, "tune", _TUNE_KEYS, src, "network, sampler, trials, ...")
     require(head, ("network",), src, "tune", "the base circuit, a shipped name or a path")
     if not isinstance(head["network"], str):
         raise InputError("expected a network file or shipped name", src, "tune.network")
