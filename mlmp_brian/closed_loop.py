@@ -4,8 +4,10 @@ The loop is assembled from small parts (:mod:`mlmp_brian.loop`), and one Brian2
 ``network_operation`` on the control clock, :meth:`ClosedLoop.tick`, runs them
 in the paper's data flow at every control tick:
 
-1. descending controls: the start-up ramp and the schedule write PF
-   ``alpha_MLR``/``theta_MLR`` (and any parameter ``--at`` names);
+1. descending controls: the descending controller (from the last tick's
+   sensors: the slope estimate and the target speed), the start-up ramp and
+   the schedule write PF ``alpha_MLR``/``theta_MLR`` (and any parameter the
+   controller or ``--at`` names);
 2. motor map: the JOINT layer's ``angle = posture + I_mn`` (eq. 15) ->
    NAO joint targets;
 3. body: one control tick of physics;
@@ -79,6 +81,8 @@ class LoopConfig:
     physics_dt: float = 0.001
     phase_resetting: bool = True
     reflex: bool = True                 # the accelerometer-triggered recovery program
+    descending: bool = True             # the network's descending controller, if it has one
+    speed: float = None                 # its target speed (m/s); None: the network's
     pushes: list = field(default_factory=list)      # (N, duration, start, direction)
     schedule: list = field(default_factory=list)    # ScheduleEntry
     seed: int = 0
@@ -170,8 +174,22 @@ class ClosedLoop:
         self.phase_reset = PhaseReset(reset, self.body.foot_polygon)
         self.ramp = StartupRamp(startup, var["PF"]["alpha_MLR"].get_value(), cfg.control_dt)
         self.schedule = Schedule(self.spec, g, cpg.sensors, cfg.schedule, self.ramp)
+        self.descending = self._descending(g)
         self.programs = ProgramSwitch(self.spec, g, cpg.sensors, program, self.ramp,
                                       self.pulses, cfg.control_dt, enabled=cfg.reflex)
+
+    def _descending(self, groups):
+        """The descending controller, or None (the network has none, or it is off)."""
+        d = self.spec.descending
+        if not (self.config.descending and d and d["enabled"]):
+            return None
+        from mlmp_brian.loop.descending import LEG_PITCH, DescendingController, check_schedule
+        from mlmp_brian.network_file import expand_key
+        check_schedule(self.spec, [k for e in self.config.schedule
+                                   for k in expand_key(self.spec, e.key, "--at")])
+        legs = [[self.body.index(n) for n in leg] for leg in LEG_PITCH]
+        return DescendingController(self.spec, groups, self.ramp, legs, self.config.control_dt,
+                                    speed=self.config.speed)
 
     def _prepare(self, recorder):
         # the seed's only role: the RG layer's random initial state
@@ -184,6 +202,9 @@ class ClosedLoop:
                           ("PF", "theta_MLR")):
             self.recorded[f"{pop}_{name}"] = var[pop][name].get_value()
         self.recorded.update({"JOINT_I_mn": self.i_mn, "SN_phi": self.phi})
+        if self.descending is not None:
+            self.recorded.update({"descending_slope_deg": self.descending.estimator.state,
+                                  "descending_controls": self.descending.values})
         self.recorder = recorder or self._recorder()
         self.tick_count = 0
         self.failure = None
@@ -202,6 +223,10 @@ class ClosedLoop:
                 "sensor_names": np.array([f"{spec.joints[jj].name}:{s.name}"
                                           for jj, s in cpg.sensors]),
                 "control_dt": np.array(self.config.control_dt)}
+        if self.descending is not None:
+            meta["descending_control_names"] = np.array(self.descending.names)
+            meta["descending_control_keys"] = np.array([c["key"]
+                                                        for c in self.descending.controls])
         return Recorder(self.config.duration, self.config.control_dt,
                         len(self.body.joint_names), len(self.target_names), self.recorded, meta)
 
@@ -239,7 +264,9 @@ class ClosedLoop:
         """One control tick (called by Brian2 from the network operation)."""
         body, cfg = self.body, self.config
         t = body.time
-        self.ramp.step(t)                      # descending controls
+        if self.descending is not None:        # descending controls
+            self.descending.step(self.last)
+        self.ramp.step(t)
         self.schedule.step(t)
         if cfg.inject_nan_at is not None and t >= cfg.inject_nan_at:
             self.V[0] = np.nan

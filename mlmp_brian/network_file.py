@@ -23,6 +23,7 @@ from mlmp_brian.network_expand import (COUPLING_KEYS, JOINT_KEYS, derived_range,
                                        without_removed)
 from mlmp_brian.network_tables import (program_override, read_body, read_programs,
                                        read_reset, read_startup)
+from mlmp_brian.network_descending import descending_override, read_descending
 from mlmp_brian.resources import find_network, networks_dir
 from mlmp_brian.signals import parse_signal
 from mlmp_brian.validate import (check_keys, choice, get_number, number, parse_number,
@@ -32,7 +33,7 @@ from mlmp_brian.validate import (check_keys, choice, get_number, number, parse_n
 POPULATIONS = {"RG": True, "PF": True, "MN": True, "SN": False, "JOINT": False}
 LAYER_ROLES = ("RG-E", "RG-F", "PF-E", "PF-F", "MN-E", "MN-F")
 _TOP_KEYS = {"network", "populations", "parameters", "joints", "coupling", "reset",
-             "programs", "startup", "body"}   # reset, programs, startup, body: closed loop
+             "programs", "startup", "body", "descending"}   # the last five: closed loop
 _NETWORK_KEYS = {"name", "description", "dt", "method", "extends"}
 _SENSOR_KEYS = {"signal", "kind", "alpha", "theta", "value"}
 _METHODS = ("rk4", "euler", "rk2", "heun", "exact", "exponential_euler")
@@ -102,6 +103,7 @@ class NetworkSpec:
     startup: dict = None     # network_tables.read_startup (None: no ramp)
     body: dict = field(default_factory=dict)       # network_tables.read_body
     programs: dict = field(default_factory=dict)   # name -> network_tables.read_program
+    descending: dict = None  # network_descending.read_descending (None: no controller)
 
     @property
     def joint_names(self):
@@ -213,6 +215,7 @@ def load_network(name_or_path, overrides=None):
                        startup=read_startup(data.get("startup"), names, path),
                        body=read_body(data.get("body", {}), path),
                        programs=read_programs(data.get("programs", {}), joints, models, path))
+    spec.descending = read_descending(data.get("descending"), spec, path)
     if overrides:
         apply_overrides(spec, overrides)
     return spec
@@ -344,6 +347,8 @@ def apply_overrides(spec, overrides, source="--set"):
         parts = key.split(".")
         if parts[0] == "programs":
             program_override(spec, key, value, source)
+        elif parts[0] == "descending":
+            descending_override(spec, key, value, source)
         elif len(parts) == 2 and parts[0] in POPULATIONS:
             pop, name = parts
             spec.parameters.setdefault(pop, {})[name] = _override(spec, pop, name, value,
@@ -359,8 +364,8 @@ def apply_overrides(spec, overrides, source="--set"):
             j = spec.joint(parts[0])
             setattr(j, parts[1], float(parse_number(value, source, key)))
         else:
-            raise InputError("expected POP.param, JOINT.POP.param, JOINT.M, JOINT.posture or "
-                             "programs.NAME.joints.JOINT.PF.param (POP one of "
+            raise InputError("expected POP.param, JOINT.POP.param, JOINT.M, JOINT.posture, "
+                             "programs.NAME.joints.JOINT.PF.param or descending.KEY (POP one of "
                              f"{', '.join(POPULATIONS)})", source, key)
 
 

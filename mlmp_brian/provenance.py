@@ -183,3 +183,12 @@ def write_json(path, data):
 def dumps_line(data):
     """One-line JSON (for command summaries printed on stdout)."""
     return json.dumps(data, default=_json_default)
+
+
+def network_identity(spec):
+    """``{"name", "sha256"}`` of a network: its name and a hash of the merged file (the
+    file with everything it ``extends`` merged in, before ``--set``; those are stored
+    as the run's ``settings``), so two runs can tell whether they ran the same circuit."""
+    import hashlib
+    text = json.dumps(spec.raw, sort_keys=True, default=str, separators=(",", ":"))
+    return {"name": spec.name, "sha256": hashlib.sha256(text.encode("utf-8")).hexdigest()}

@@ -8,9 +8,8 @@ from dataclasses import dataclass, field
 
 from mlmp_brian.errors import InputError
 
-#: the paper's uphill ankle modulation (Sect. 5.2.2), for 11 deg
+#: the paper's uphill slope (Sect. 5.2.2)
 UPHILL_SLOPE_DEG = 11.0
-UPHILL_MODULATION = {"*AnklePitch.PF.alpha_MLR": -0.2, "*AnklePitch.PF.theta_MLR": 0.15}
 #: Fig. 8: 10 N on a 22 kg biped, held for a whole step
 PAPER_PHASE_RESET_FORCE_N = 10.0
 PAPER_PHASE_RESET_MASS_KG = 22.0
@@ -34,8 +33,9 @@ class Scenario:
     phase_resetting, reflex : bool
         Phase resetting at foot landing (Sect. 4.3); the accelerometer-triggered
         recovery motor program (Sect. 5.3).
-    slope_modulation : bool
-        Apply the paper's ankle modulation, scaled by slope / 11 deg.
+    descending : bool
+        Run the network's descending controller (slope and speed); off, the
+        descending controls stay the network file's.
     poincare : bool
         Add the Poincaré analysis of torso inclination to the summary.
     compare_phase_resetting : bool
@@ -46,13 +46,13 @@ class Scenario:
 
     name: str
     description: str
-    network: str = "nao_walking_long_steps"
+    network: str = "nao_walking"
     duration: float = 20.0
     slope_deg: float = 0.0
     pushes: list = field(default_factory=list)
     phase_resetting: bool = True
     reflex: bool = True
-    slope_modulation: bool = False
+    descending: bool = True
     poincare: bool = False
     compare_phase_resetting: bool = False
     settings: dict = field(default_factory=dict)
@@ -63,29 +63,25 @@ def phase_reset_force(mass_kg):
     return PAPER_PHASE_RESET_FORCE_N * mass_kg / PAPER_PHASE_RESET_MASS_KG
 
 
-# Each scenario runs the circuit that does it best today (each circuit's measured
-# table: docs/circuits/NAME.md): nao_walking_long_steps walks flat ground but falls
-# backwards within a second on the 11 deg slope and has no recovery program;
-# nao_walking_uphill climbs the slope with the paper's ankle modulation;
-# nao_walking_push is the flat circuit with a recovery program for the 34 N push;
-# nao_walking_quarter runs Fig. 8's comparison; --network chooses any circuit for
-# any scenario.
+# Every scenario runs the one walking circuit, nao_walking (docs/circuits/nao_walking.md):
+# they differ in the ground, the pushes and the run, and the circuit's descending
+# controller adapts it to them.  --network chooses any circuit for any scenario.
 SCENARIOS = {
     "flat": Scenario("flat", "walking on flat ground (paper Sect. 5.2.1: 0.1 m/s, 7 cm steps)"),
-    "uphill": Scenario("uphill", "walking up an 11 deg slope with the paper's ankle modulation "
-                       "(alpha_MLR = -0.2, theta_MLR = 0.15; Sect. 5.2.2)",
-                       duration=30.0, slope_deg=UPHILL_SLOPE_DEG, slope_modulation=True,
-                       network="nao_walking_uphill"),
+    "uphill": Scenario("uphill", "walking up an 11 deg slope; the descending controller sets "
+                       "the ankle modulation from the slope it senses (the paper's alpha_MLR "
+                       "= -0.2, theta_MLR = 0.15; Sect. 5.2.2)", duration=60.0,
+                       slope_deg=UPHILL_SLOPE_DEG),
+    "downhill": Scenario("downhill", "walking down an 8 deg slope (extension dominates the "
+                         "ankles)", duration=60.0, slope_deg=-8.0),
     "long": Scenario("long", "250 s on flat ground and the Poincaré analysis of torso "
-                     "inclination (Sect. 5.2.3, Figs. 10-11)", duration=250.0, poincare=True,
-                     network="nao_walking_uphill"),
+                     "inclination (Sect. 5.2.3, Figs. 10-11)", duration=250.0, poincare=True),
     "push": Scenario("push", "a 34 N push for 0.1 s at t = 9 s from behind; the accelerometer "
                      "switches to the recovery motor program (Sect. 5.3, Fig. 12)",
-                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)], network="nao_walking_push"),
+                     duration=15.0, pushes=[(34.0, 0.1, 9.0, 0.0)]),
     "phase-reset": Scenario("phase-reset", "Fig. 8: the same push held for a whole step, with "
                             "and without phase resetting (force scaled by mass from 10 N on "
-                            "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False,
-                            network="nao_walking_quarter"),
+                            "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False),
 }
 #: other names accepted for a scenario
 ALIASES = {"walk": "flat"}
@@ -99,17 +95,3 @@ def get_scenario(name):
         raise InputError(f"unknown scenario {name!r}; expected one of {', '.join(SCENARIOS)}",
                          key="--scenario")
     return copy.deepcopy(SCENARIOS[key])
-
-
-def slope_modulation(slope_deg):
-    """The ankle descending control for a slope: the paper's values scaled by slope / 11 deg.
-
-    alpha_MLR = -0.2 flips and flattens the ankle PF sigmoid and theta_MLR shifts
-    its centre; theta_MLR grows with the slope (0.15 at 11 deg, negative downhill,
-    where extension dominates).  Flat ground: no modulation.
-    """
-    if slope_deg == 0:
-        return {}
-    return {"*AnklePitch.PF.alpha_MLR": UPHILL_MODULATION["*AnklePitch.PF.alpha_MLR"],
-            "*AnklePitch.PF.theta_MLR": UPHILL_MODULATION["*AnklePitch.PF.theta_MLR"]
-            * slope_deg / UPHILL_SLOPE_DEG}

@@ -193,7 +193,7 @@ class WalkTask:
     Swept names are ``--set`` keys of the scenario's network (or of the base's
     ``network``, a file or shipped name that replaces the scenario's), the walk options
     ``scenario`` and ``slope`` (degrees), the switches ``reflex``,
-    ``phase_resetting`` and ``slope_modulation``, and one push given as
+    ``phase_resetting`` and ``descending``, the target ``speed`` (m/s) and one push given as
     ``push.force`` (N), ``push.duration`` (s), ``push.time`` (s) and
     ``push.direction`` (deg, 0 from behind).  The walk runs in the process that
     calls :meth:`run` (the Dask worker, or with ``isolation = "process"`` a child
@@ -202,10 +202,10 @@ class WalkTask:
 
     name = "walk"
     base_keys = {"scenario", "network", "duration", "set", "push", "slope", "reflex",
-                 "phase_resetting", "slope_modulation", "sole_spin", "at"}
+                 "phase_resetting", "descending", "speed", "sole_spin", "at"}
     #: the loop's switches (the WalkOptions fields of the same names)
-    switches = ("reflex", "phase_resetting", "slope_modulation")
-    option_keys = {"scenario", "slope", "duration", "push.force", "push.duration",
+    switches = ("reflex", "phase_resetting", "descending")
+    option_keys = {"scenario", "slope", "speed", "duration", "push.force", "push.duration",
                    "push.time", "push.direction"} | set(switches)
     isolation = "worker"
 
@@ -220,6 +220,8 @@ class WalkTask:
         if "duration" in base:
             number(base["duration"], source, "base.duration", positive=True)
         number(base.get("slope", 0.0), source, "base.slope")
+        if "speed" in base:
+            number(base["speed"], source, "base.speed", positive=True, unit="m/s")
         for key in self.switches:
             if key in base:
                 flag(base[key], source, f"base.{key}")
@@ -276,7 +278,8 @@ class WalkTask:
             if key in self.switches:
                 flag(v, source, f"vary.{key}")
             elif key != "scenario":   # scenarios are checked with their networks
-                number(v, source, f"vary.{key}", positive=key in ("duration", "push.duration"))
+                number(v, source, f"vary.{key}",
+                       positive=key in ("duration", "push.duration", "speed"))
 
     def check_params(self, base, values, source):
         """Check the base and every swept value (``values``: name -> list of values)."""
@@ -312,10 +315,12 @@ class WalkTask:
             pushes.append(":".join(str(float(x)) for x in push))
         duration = params.get("duration", base.get("duration"))
         slope = params.get("slope", base.get("slope"))
+        speed = params.get("speed", base.get("speed"))
         return WalkOptions(
             scenario=str(params.get("scenario", base["scenario"])), network=base.get("network"),
             duration=None if duration is None else float(duration),
             slope=None if slope is None else float(slope),
+            speed=None if speed is None else float(speed),
             pushes=pushes or None, seed=int(seed), settings=list(sets.items()),
             sole_spin=base.get("sole_spin"), schedule=[str(x) for x in base.get("at", [])],
             **{k: params.get(k, base.get(k)) for k in self.switches})

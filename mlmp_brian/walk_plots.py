@@ -220,3 +220,31 @@ def phase_reset_comparison(runs, path, push, title=""):
     axes[0].legend(fontsize=8)
     fig.suptitle(title or "phase resetting against a push held for a step (Fig. 8)")
     return _save(fig, path)
+
+
+def descending(rec, path, true_slope_deg, title=""):
+    """The descending controller: its slope estimate against the true slope, and the
+    controls it set (one panel each).
+
+    ``true_slope_deg``: the ground's slope under the robot per recorded tick (deg, an
+    array, or a number for a plane) -- the simulator's truth, drawn for comparison
+    only; the controller never reads it."""
+    plt = _plt()
+    t = rec["t"]
+    names = _names(rec, "descending_control_names")
+    keys = _names(rec, "descending_control_keys")
+    fig, axes = plt.subplots(1 + len(names), 1, figsize=(9, 2.2 * (1 + len(names))),
+                             sharex=True, squeeze=False)
+    axes = axes[:, 0]
+    truth = np.broadcast_to(np.asarray(true_slope_deg, dtype=float), t.shape)
+    axes[0].plot(t, truth, "k--", lw=1.0, label="true slope (simulator)")
+    axes[0].plot(t, rec["descending_slope_deg"][:, 0], lw=1.0, label="estimated slope")
+    axes[0].set_ylabel("deg")
+    axes[0].legend(loc="upper right", fontsize=7)
+    for k, (ax, name, key) in enumerate(zip(axes[1:], names, keys)):
+        ax.plot(t, rec["descending_controls"][:, k], lw=1.0)
+        ax.set_ylabel(name)
+        ax.set_title(key, fontsize=8, loc="left")
+    axes[-1].set_xlabel("time (s)")
+    fig.suptitle(title or "descending controller")
+    return _save(fig, path)

@@ -11,14 +11,14 @@ call :func:`mlmp_brian.experiments.walk.run_walk`; this module turns the options
 into a :class:`~mlmp_brian.experiments.walk.WalkOptions`.
 """
 from mlmp_brian.errors import InputError
+from mlmp_brian.scenarios import SCENARIOS
 
-SCENARIO_NAMES = ("flat", "uphill", "long", "push", "phase-reset")
+SCENARIO_NAMES = tuple(SCENARIOS)
 
 
 def register(subparsers):
     parser = subparsers.add_parser(
-        "walk", help="walk the NAO with the MLMP-CPG in PyBullet (flat, uphill, long, push, "
-                     "phase-reset)",
+        "walk", help=f"walk the NAO with the MLMP-CPG in PyBullet ({', '.join(SCENARIO_NAMES)})",
         description="Closed-loop walk of the simulated NAO driven by the MLMP-CPG. Without "
                     "options: 20 s on flat ground.")
     parser.add_argument("--scenario", default="flat", metavar="NAME",
@@ -38,11 +38,14 @@ def register(subparsers):
                         help="no accelerometer-triggered recovery motor program (Sect. 5.3)")
     parser.add_argument("--reflex", dest="reflex", action="store_true",
                         help="recovery motor program on (the default)")
-    parser.add_argument("--slope-modulation", dest="slope_modulation", action="store_true",
-                        default=None, help="ankle descending control for the slope (paper "
-                                           "alpha_MLR = -0.2, theta_MLR = 0.15 at 11 deg)")
-    parser.add_argument("--no-slope-modulation", dest="slope_modulation", action="store_false",
-                        help="no slope modulation (uphill's default is on)")
+    parser.add_argument("--no-descending", dest="descending", action="store_false",
+                        default=None, help="switch the network's descending controller off: "
+                        "the descending controls stay the file's (and --at's)")
+    parser.add_argument("--descending", dest="descending", action="store_true",
+                        help="descending controller on (the default)")
+    parser.add_argument("--speed", type=float, default=None, metavar="V",
+                        help="target speed (m/s) the descending controller turns into "
+                             "descending controls (default the network's [descending] speed)")
     parser.add_argument("--sole-spin", dest="sole_spin", type=float, default=None, metavar="M",
                         help="torsional friction of the sole contacts (m; default the "
                              "network's [body] sole_spin, else 0)")
@@ -50,14 +53,12 @@ def register(subparsers):
                         help="seed of the initial membrane potentials (default 0)")
     parser.add_argument("--video", action="store_true", help="also write an MP4 video")
     parser.add_argument("--network", default=None, metavar="FILE",
-                        help="network file or shipped name (default the scenario's: "
-                             "nao_walking_long_steps for flat, nao_walking_quarter for "
-                             "phase-reset, nao_walking_uphill for uphill and long, "
-                             "nao_walking_push for push)")
+                        help="network file or shipped name (default nao_walking, the one "
+                             "walking circuit of every scenario)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a network value: POP.param, JOINT.POP.param, JOINT.M, "
-                             "JOINT.posture, programs.NAME.joints.JOINT.PF.param (JOINT may be a "
-                             "glob: '*AnklePitch.PF.theta_MLR=0.1')")
+                             "JOINT.posture, programs.NAME.joints.JOINT.PF.param, descending.KEY "
+                             "(JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
     parser.add_argument("--at", action="append", default=[], metavar="TIME:KEY=VALUE",
                         help="change a descending control during the run, e.g. "
                              "'10:*AnklePitch.PF.theta_MLR=0.15'; repeatable")
@@ -76,7 +77,7 @@ def options_from(args):
         settings.append(tuple(item.split("=", 1)))
     return WalkOptions(scenario=args.scenario, duration=args.duration, slope=args.slope,
                        pushes=args.push, phase_resetting=args.phase_resetting,
-                       reflex=args.reflex, slope_modulation=args.slope_modulation,
+                       reflex=args.reflex, descending=args.descending, speed=args.speed,
                        sole_spin=args.sole_spin, seed=args.seed, video=args.video,
                        network=args.network, settings=settings, schedule=list(args.at))
 

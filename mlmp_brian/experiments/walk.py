@@ -45,9 +45,11 @@ class WalkOptions:
     pushes : list, optional
         Pushes replacing the scenario's: ``"N:DURATION:TIME[:DIR]"`` strings (N, s, s,
         deg of the heading, 0 from behind) or ``(force N, duration s, start s, dir deg)``.
-    phase_resetting, reflex, slope_modulation : bool, optional
+    phase_resetting, reflex, descending : bool, optional
         Phase resetting at foot landing (Sect. 4.3), the recovery motor program
-        (Sect. 5.3), the paper's ankle modulation scaled by slope / 11 deg.
+        (Sect. 5.3), the network's descending controller (slope and speed).
+    speed : float, optional
+        Target speed (m/s) of the descending controller; None: the network's.
     sole_spin : float, optional
         Torsional friction of the sole contacts (m); None: the network's [body] value.
     seed : int
@@ -68,7 +70,8 @@ class WalkOptions:
     pushes: list = None
     phase_resetting: bool = None
     reflex: bool = None
-    slope_modulation: bool = None
+    descending: bool = None
+    speed: float = None
     sole_spin: float = None
     seed: int = 0
     video: bool = False
@@ -103,7 +106,9 @@ def _override_scenario(sc, options):
         raise InputError(f"expected a torsional friction >= 0 m, got {spin}", key="--sole-spin")
     if options.pushes is not None:
         sc.pushes = [parse_push(p) if isinstance(p, str) else tuple(p) for p in options.pushes]
-    for name in ("phase_resetting", "reflex", "slope_modulation"):
+    if options.speed is not None and not (math.isfinite(options.speed) and options.speed > 0):
+        raise InputError(f"expected a target speed > 0 m/s, got {options.speed}", key="--speed")
+    for name in ("phase_resetting", "reflex", "descending"):
         if getattr(options, name) is not None:
             setattr(sc, name, getattr(options, name))
     if options.network is not None:
@@ -124,14 +129,17 @@ def prepare(options):
     sc = _override_scenario(scenarios.get_scenario(options.scenario), options)
     base = load_network(sc.network)
     settings = {}
-    if sc.slope_modulation:
-        settings.update(_expand_settings(scenarios.slope_modulation(sc.slope_deg).items(), base))
     pairs = options.settings.items() if isinstance(options.settings, dict) else options.settings
     settings.update(_expand_settings(pairs, base))
     spec = load_network(sc.network, overrides=settings)
     schedule = [parse_schedule(x) for x in options.schedule]
+    if options.speed is not None and not (sc.descending and spec.descending):
+        raise InputError(f"network {spec.name} has no descending controller to set the speed"
+                         if not spec.descending else "--speed needs the descending controller "
+                         "(drop --no-descending)", key="--speed")
     config = LoopConfig(duration=sc.duration, slope_deg=sc.slope_deg, pushes=list(sc.pushes),
                         phase_resetting=sc.phase_resetting, reflex=sc.reflex,
+                        descending=sc.descending, speed=options.speed,
                         schedule=schedule, seed=options.seed, sole_spin=options.sole_spin,
                         video_every=4 if options.video else 0)
     return sc, spec, config, settings
@@ -140,6 +148,8 @@ def prepare(options):
 def _loop_facts(loop, rec, failure, wall, config):
     """What a finished loop tells the summary: fall, gait, resets, program switch, mass."""
     from mlmp_brian.analysis.gait import gait_summary, landings
+    from mlmp_brian.loop.descending import descending_summary
+    from mlmp_brian.provenance import network_identity
     g = gait_summary(rec["t"], rec["com"], rec["torso_rpy"], rec["contact"],
                      config.slope_deg, loop.fell_at)
     return {
@@ -151,7 +161,10 @@ def _loop_facts(loop, rec, failure, wall, config):
         "program_mirrored": loop.program_mirrored,
         "total_mass_kg": loop.body.total_mass(),
         "sole_spin_m": loop.body.sole_spin,
+        "slope_deg": config.slope_deg,
         "standing_at_end": not loop.body.fell(),
+        "network": network_identity(loop.spec),
+        "descending": descending_summary(loop, rec),
     }
 
 
@@ -207,6 +220,8 @@ def summary_of(sc, config, facts, seed, settings):
         **{k: g[k] for k in ("distance_m", "mean_speed_mps", "lateral_drift_m",
                              "heading_change_deg", "steps", "step_length_m",
                              "cadence_steps_per_s")},
+        "network": facts["network"],
+        "descending": facts["descending"],
         "slope_deg": config.slope_deg,
         "sole_spin_m": facts["sole_spin_m"],
         "push": [{"force_n": f, "duration_s": d, "start_s": s, "direction_deg": a}
@@ -240,6 +255,10 @@ def plots(rec, facts, out, title):
     walk_plots.torso(rec, out / "torso.png", f"{title}: torso")
     walk_plots.gait(rec, out / "gait.png", facts["landings"], facts["phase_resets"],
                     f"{title}: gait")
+    if "descending_slope_deg" in rec:
+        walk_plots.descending(rec, out / "descending.png",
+                              rec.get("true_slope_deg", facts["slope_deg"]),
+                              f"{title}: descending controller")
 
 
 def standing_after(facts, t):

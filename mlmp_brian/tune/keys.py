@@ -55,6 +55,9 @@ def _si(q):
 def base_value(spec, key):
     """The circuit's value (SI float) of one expanded ``--set`` key, or None."""
     parts = key.split(".")
+    if parts[0] == "descending":
+        from mlmp_brian.network_descending import descending_value
+        return descending_value(spec, key)
     if parts[0] == "programs":       # programs.NAME.joints.JOINT.PF.p / ...SN.ROLE.p
         _pattern, _direction, shape, gains = spec.programs[parts[1]]["joints"][parts[3]]
         own = shape if parts[4] == "PF" else gains.get(parts[5], {})

@@ -1,0 +1,176 @@
+"""The descending controller: the supraspinal level that steers the CPG.
+
+The paper sets its descending controls by hand for each ground (Sect. 5.2.2:
+alpha_MLR = -0.2, theta_MLR = 0.15 for the ankles at 11 deg).  Here the
+controller sets them at every control tick from what the robot senses and what
+it is asked, never from the simulator's ground truth:
+
+- :class:`SlopeEstimator`: the ground slope along the heading from the
+  inertial unit's torso pitch and the leg's joint angles.  NAO's hip, knee and
+  ankle pitch axes are parallel, so the sole's pitch in the world is the
+  torso's pitch plus the three joint angles; a sole flat on the ground has the
+  ground's inclination.  The soles are weighted by their force sensors' load
+  (the stance sole counts, the swinging one not), and the estimate is
+  low-pass filtered over a few steps.
+- :class:`DescendingController`: each control of the network file's
+  ``[descending.controls]`` maps the estimated slope (deg) or the target speed
+  (m/s) to a value (piecewise linear, :func:`numpy.interp`, held beyond its
+  points) and writes it into the network's parameter arrays.
+
+The file's table: :mod:`mlmp_brian.network_descending`.
+"""
+import math
+
+import numpy as np
+
+from mlmp_brian.network_descending import control_cells
+
+#: the pitch joints of each leg, hip to ankle (their axes are parallel on NAO)
+LEG_PITCH = (("LHipPitch", "LKneePitch", "LAnklePitch"),
+             ("RHipPitch", "RKneePitch", "RAnklePitch"))
+
+
+class SlopeEstimator:
+    """The ground slope (deg, positive uphill along the heading) from the robot's senses.
+
+    Parameters
+    ----------
+    leg_index : sequence of 2 sequences of int
+        Indices in ``Sensors.q`` of each leg's hip, knee and ankle pitch (left, right).
+    time_constant : float
+        Time constant (s) of the first-order low-pass filter of the estimate.
+    min_load : float
+        Total load (N) on the soles' force sensors below which a reading is skipped
+        (the robot is in the air or falling).
+    limit : float
+        The estimate is clipped to ``[-limit, limit]`` deg.
+    control_dt : float
+        The control tick (s).
+    """
+
+    def __init__(self, leg_index, time_constant, min_load, limit, control_dt):
+        self.legs = np.asarray(leg_index, dtype=int)
+        self.gain = 1.0 - math.exp(-control_dt / time_constant)
+        self.min_load, self.limit = min_load, limit
+        self.state = np.zeros(1)          # deg; recorded at every tick
+        self._started = False
+
+    def reading(self, sensors):
+        """The unfiltered slope (deg) of one reading, or None if the soles carry too little."""
+        load = sensors.fsr.sum(axis=1)
+        total = load.sum()
+        if total < self.min_load:
+            return None
+        sole_pitch = sensors.torso_rpy[1] + sensors.q[self.legs].sum(axis=1)
+        # a pitch about +y turns the sole's toes down: uphill is a negative pitch
+        return -math.degrees(float(load @ sole_pitch) / total)
+
+    def step(self, sensors):
+        """Update with one reading; returns the estimate (deg).  The first usable
+        reading starts the filter (the robot feels the ground it stands on)."""
+        r = self.reading(sensors)
+        if r is not None:
+            r = min(self.limit, max(-self.limit, r))
+            if self._started:
+                self.state[0] += self.gain * (r - self.state[0])
+            else:
+                self.state[0], self._started = r, True
+        return self.state[0]
+
+
+class DescendingController:
+    """Write the descending controls of ``[descending.controls]`` at every tick.
+
+    Parameters
+    ----------
+    spec : NetworkSpec
+        The network; ``spec.descending`` is its parsed ``[descending]`` table.
+    groups : dict
+        Population name -> Brian2 group (``CPG.groups``), whose parameter arrays
+        are written in place.
+    ramp : StartupRamp
+        Told of every PF ``alpha_MLR`` the controller sets, so that during the
+        start-up ramp the value is where the ramp aims.
+    leg_index : sequence of 2 sequences of int
+        As for :class:`SlopeEstimator`.
+    control_dt : float
+        The control tick (s).
+    speed : float, optional
+        The target speed (m/s); default the file's ``descending.speed``.
+    """
+
+    def __init__(self, spec, groups, ramp, leg_index, control_dt, speed=None):
+        d = spec.descending
+        self.speed = d["speed"] if speed is None else float(speed)
+        e = d["estimate"]
+        self.estimator = SlopeEstimator(leg_index, e["time_constant"], e["min_load"],
+                                        e["limit"], control_dt)
+        self.ramp = ramp
+        self.names = list(d["controls"])
+        self.controls = [d["controls"][n] for n in self.names]
+        self.values = np.zeros(len(self.names))      # recorded at every tick
+        self._writes = [self._targets(spec, groups, c["key"]) for c in self.controls]
+
+    @staticmethod
+    def _targets(spec, groups, key):
+        """[(array, cell indices, is PF alpha_MLR)] that one control writes."""
+        out = []
+        for pop, j, name in control_cells(spec, key, spec.path, "descending"):
+            arr = groups[pop].variables[name].get_value()
+            idx = np.arange(len(arr)) if j is None else np.array([2 * j, 2 * j + 1])
+            out.append((arr, idx, (pop, name) == ("PF", "alpha_MLR")))
+        return out
+
+    @property
+    def slope(self):
+        """The current slope estimate (deg)."""
+        return float(self.estimator.state[0])
+
+    def step(self, sensors):
+        """Estimate the slope from ``sensors`` and write every control; returns the values.
+
+        Called at the start of a tick, before the start-up ramp, which then scales
+        the ramped ``alpha_MLR`` cells towards the values written here."""
+        slope = self.estimator.step(sensors)
+        for k, (c, writes) in enumerate(zip(self.controls, self._writes)):
+            x = slope if c["by"] == "slope" else self.speed
+            v = float(np.interp(x, c["at"], c["value"]))
+            self.values[k] = v
+            for arr, idx, is_alpha in writes:
+                arr[idx] = v
+                if is_alpha:
+                    self.ramp.aim(idx, v)
+        return self.values
+
+
+
+def check_schedule(spec, keys, source="--at"):
+    """InputError if a scheduled key sets a cell the controller sets at every tick
+    (the schedule's value would be overwritten one tick later)."""
+    from mlmp_brian.errors import InputError
+    from mlmp_brian.network_descending import controlled_keys
+    owned = controlled_keys(spec)
+    for key in keys:
+        parts = key.split(".")
+        cells = ({(j, *parts) for j in spec.joint_names} if len(parts) == 2
+                 else {tuple(parts)})
+        if cells & owned:
+            raise InputError(f"the descending controller sets {key} at every tick; "
+                             "pass --no-descending to schedule it", source, key)
+
+
+def descending_summary(loop, rec):
+    """The controller's part of ``summary.json`` (None if it did not run).
+
+    ``target_speed_mps``, ``mean_estimated_slope_deg`` (over the recorded ticks),
+    and per control its key, what it reads and the mean, minimum and maximum
+    value it set."""
+    ctl = getattr(loop, "descending", None)
+    if ctl is None or "descending_slope_deg" not in rec or not len(rec["t"]):
+        return None
+    values = np.asarray(rec["descending_controls"], dtype=float)
+    return {"target_speed_mps": ctl.speed,
+            "mean_estimated_slope_deg": float(np.mean(rec["descending_slope_deg"])),
+            "controls": {n: {"key": c["key"], "by": c["by"], "mean": float(values[:, k].mean()),
+                             "min": float(values[:, k].min()), "max": float(values[:, k].max())}
+                         for k, (n, c) in enumerate(zip(ctl.names, ctl.controls))}}

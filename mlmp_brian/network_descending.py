@@ -1,0 +1,194 @@
+"""The ``[descending]`` table of a network file: the supraspinal level's settings.
+
+The descending controller (:mod:`mlmp_brian.loop.descending`) sets some of the
+paper's descending controls (PF ``alpha_MLR``/``theta_MLR`` per joint, RG
+``sigma_s``/``sigma_f``, a tonic current) at every control tick, each from a
+piecewise-linear map of what the robot senses (the estimated ground slope, deg)
+or of what it is asked (the target speed, m/s)::
+
+    [descending]
+    speed = 0.09                          # m/s, the default target (mlmp walk --speed)
+    [descending.slope_estimate]
+    time_constant = 0.3                   # s, low-pass filter of the estimate
+    min_load = 20.0                       # N on the soles' force sensors to read a slope
+    limit = 20.0                          # deg, the estimate is clipped to +-limit
+    [descending.controls.ankle_theta]
+    key = "*AnklePitch.PF.theta_MLR"      # what it sets (a schedule key, JOINT may be a glob)
+    by = "slope"                          # "slope" (deg) or "speed" (m/s)
+    at = [-8.0, 0.0, 11.0]                # the map's points, increasing
+    value = [-0.05, 0.0, 0.15]            # the control there; held beyond the ends
+
+Every value is a ``--set`` key too: ``descending.speed``,
+``descending.slope_estimate.time_constant``, ``descending.controls.NAME.value.I``
+(point ``I`` of the map, from 0) and ``descending.controls.NAME.at.I``; this is
+how ``mlmp tune`` searches the controller's gains.
+"""
+import fnmatch
+
+import numpy as np
+
+from mlmp_brian.errors import InputError
+from mlmp_brian.validate import (check_keys, choice, get_flag, get_number, number, parse_number,
+                                 table)
+
+_KEYS = {"enabled", "speed", "slope_estimate", "controls"}
+_ESTIMATE = {"time_constant": 0.3, "min_load": 20.0, "limit": 20.0}
+_CONTROL_KEYS = {"key", "by", "at", "value"}
+#: what a control's map reads: its unit
+BY = {"slope": "deg", "speed": "m/s"}
+#: populations whose dimensionless parameters a descending control may set
+_POPS = ("RG", "PF", "MN")
+
+
+def read_descending(raw, spec, src):
+    """Parse ``[descending]`` against a loaded spec (its joints and models).
+
+    Returns
+    -------
+    dict or None
+        None without the table; else ``enabled`` (bool), ``speed`` (m/s or None),
+        ``estimate`` (``time_constant`` s, ``min_load`` N, ``limit`` deg) and
+        ``controls`` (name -> ``{"key", "by", "at", "value"}``, the points as
+        float arrays).
+    """
+    if raw is None:
+        return None
+    check_keys(table(raw, src, "descending"), _KEYS, src, "descending")
+    enabled = get_flag(raw, "enabled", src, "descending", default=True)
+    speed = raw.get("speed")
+    if speed is not None:
+        speed = get_number(raw, "speed", src, "descending", positive=True, unit="m/s")
+    est = check_keys(table(raw.get("slope_estimate", {}), src, "descending.slope_estimate"),
+                     set(_ESTIMATE), src, "descending.slope_estimate")
+    estimate = {k: get_number(est, k, src, "descending.slope_estimate", default=d, minimum=0)
+                for k, d in _ESTIMATE.items()}
+    if estimate["time_constant"] <= 0:
+        raise InputError("expected a time constant > 0 s", src,
+                         "descending.slope_estimate.time_constant")
+    controls = {}
+    for name, c in table(raw.get("controls", {}), src, "descending.controls").items():
+        controls[name] = _control(c, spec, src, f"descending.controls.{name}")
+    _check_overlap(controls, spec, src)
+    if speed is None and any(c["by"] == "speed" for c in controls.values()):
+        raise InputError("a control maps the speed, so a default speed (m/s) is needed",
+                         src, "descending.speed")
+    return {"enabled": enabled, "speed": speed, "estimate": estimate, "controls": controls}
+
+
+def _control(c, spec, src, where):
+    check_keys(table(c, src, where), _CONTROL_KEYS, src, where)
+    for k in ("key", "by", "at", "value"):
+        if k not in c:
+            raise InputError(f"missing {k!r}", src, f"{where}.{k}")
+    key = c["key"]
+    if not isinstance(key, str):
+        raise InputError("expected a key such as '*AnklePitch.PF.theta_MLR'", src, f"{where}.key")
+    control_cells(spec, key, src, f"{where}.key")
+    by = choice(c["by"], tuple(BY), src, f"{where}.by")
+    at, value = (_points(c[k], src, f"{where}.{k}") for k in ("at", "value"))
+    if len(at) != len(value):
+        raise InputError(f"{len(at)} points in 'at' but {len(value)} values", src,
+                         f"{where}.value")
+    if np.any(np.diff(at) <= 0):
+        raise InputError("expected increasing points", src, f"{where}.at")
+    return {"key": key, "by": by, "at": at, "value": value}
+
+
+def _points(v, src, where):
+    if not isinstance(v, list) or not v:
+        raise InputError("expected a non-empty list of numbers", src, where)
+    return np.array([number(x, src, where) for x in v], dtype=float)
+
+
+def control_cells(spec, key, src, where):
+    """The cells a control key sets: ``[(population, joint index or None, param)]``.
+
+    ``POP.param`` (every joint) or ``JOINT.POP.param`` (JOINT a name or a glob) of a
+    dimensionless parameter of RG, PF or MN; anything else is an InputError."""
+    from mlmp_brian.models import same_dimensions
+    parts = key.split(".")
+    if len(parts) == 2:
+        pop, name, joints = parts[0], parts[1], [None]
+    elif len(parts) == 3:
+        pop, name = parts[1], parts[2]
+        joints = [spec.joint_names.index(n) for n in fnmatch.filter(spec.joint_names, parts[0])]
+        if not joints:
+            raise InputError(f"no joint matches {parts[0]!r}; joints: "
+                             f"{', '.join(spec.joint_names)}", src, where)
+    else:
+        raise InputError("expected POP.param or JOINT.POP.param", src, where)
+    if pop not in _POPS or name not in spec.models[pop].parameters:
+        raise InputError(f"expected a parameter of {', '.join(_POPS)}, got {pop}.{name}",
+                         src, where)
+    if not same_dimensions(spec.models[pop].parameters[name], 1.0):
+        raise InputError(f"{pop}.{name} has units; a descending control is dimensionless",
+                         src, where)
+    return [(pop, j, name) for j in joints]
+
+
+def _check_overlap(controls, spec, src):
+    """Two controls may not set the same cell (which would win is not obvious)."""
+    owner = {}
+    for cname, c in controls.items():
+        for pop, j, name in control_cells(spec, c["key"], src, f"descending.controls.{cname}"):
+            idx = range(len(spec.joints)) if j is None else [j]
+            for k in idx:
+                if (pop, k, name) in owner:
+                    raise InputError(f"{c['key']} sets {spec.joint_names[k]}.{pop}.{name}, "
+                                     f"which control {owner[(pop, k, name)]!r} sets too", src,
+                                     f"descending.controls.{cname}.key")
+                owner[(pop, k, name)] = cname
+
+
+def controlled_keys(spec):
+    """``{(JOINT, POP, param)}`` every enabled control sets (empty without any)."""
+    d = spec.descending
+    if not d or not d["enabled"]:
+        return set()
+    out = set()
+    for c in d["controls"].values():
+        for pop, j, name in control_cells(spec, c["key"], spec.path, "descending"):
+            idx = range(len(spec.joints)) if j is None else [j]
+            out.update((spec.joint_names[k], pop, name) for k in idx)
+    return out
+
+
+def descending_override(spec, key, value, source="--set"):
+    """Set one value of ``[descending]`` as ``--set`` gives it (see the module doc)."""
+    d = spec.descending
+    if d is None:
+        raise InputError("the network has no [descending] table", source, key)
+    parts = key.split(".")
+    v = parse_number(value, source, key)
+    if parts == ["descending", "speed"]:
+        if v <= 0:
+            raise InputError(f"expected a speed > 0 m/s, got {v}", source, key)
+        d["speed"] = v
+    elif len(parts) == 3 and parts[1] == "slope_estimate" and parts[2] in _ESTIMATE:
+        if v < 0 or (parts[2] == "time_constant" and v == 0):
+            raise InputError(f"expected a value > 0, got {v}", source, key)
+        d["estimate"][parts[2]] = v
+    elif len(parts) == 5 and parts[1] == "controls" and parts[3] in ("at", "value"):
+        control = d["controls"].get(parts[2])
+        if control is None:
+            raise InputError(f"no descending control {parts[2]!r}; the network has "
+                             f"{', '.join(d['controls']) or 'none'}", source, key)
+        points = control[parts[3]]
+        if not parts[4].isdigit() or int(parts[4]) >= len(points):
+            raise InputError(f"expected a point index 0-{len(points) - 1}", source, key)
+        points[int(parts[4])] = v
+        if np.any(np.diff(control["at"]) <= 0):
+            raise InputError("the map's points must stay increasing", source, key)
+    else:
+        raise InputError("expected descending.speed, descending.slope_estimate.KEY or "
+                         "descending.controls.NAME.value.I / .at.I", source, key)
+
+
+def descending_value(spec, key):
+    """The value (float) of one ``descending.`` key, as :func:`descending_override` sets it."""
+    parts, d = key.split("."), spec.descending
+    if parts[1] == "speed":
+        return d["speed"]
+    if parts[1] == "slope_estimate":
+        return d["estimate"][parts[2]]
+    return float(d["controls"][parts[2]][parts[3]][int(parts[4])])
