@@ -1,0 +1,180 @@
+"""The descending controller (issue 20): slope estimate, maps, the [descending] table.
+
+Short checks for the default run; the walking rates over seeds are in
+``test_terrain_rates.py`` (slow).
+"""
+import json
+import math
+
+import numpy as np
+import pytest
+
+from mlmp_brian.cli import main
+from mlmp_brian.errors import InputError
+from mlmp_brian.loop.descending import SlopeEstimator
+from mlmp_brian.network import load_network
+from mlmp_brian.scenarios import SCENARIOS
+from mlmp_brian.sensors import Sensors
+
+N_JOINTS = 6      # a toy joint vector: L hip, knee, ankle, R hip, knee, ankle
+LEGS = [[0, 1, 2], [3, 4, 5]]
+
+
+def _reading(t, slope_deg, load=(30.0, 20.0), torso_pitch=0.05):
+    """A reading of a robot whose soles lie flat on a slope (knees bent as walking)."""
+    q = np.zeros(N_JOINTS)
+    for leg in LEGS:
+        hip, knee = -0.4, 0.7
+        q[leg] = [hip, knee, -math.radians(slope_deg) - torso_pitch - hip - knee]
+    fsr = np.outer(load, np.full(4, 0.25))
+    z3 = np.zeros(3)
+    return Sensors(t, q, np.zeros(N_JOINTS), fsr, np.array([True, True]),
+                   np.array([0.0, torso_pitch, 0.0]), z3, z3, z3, np.zeros(2),
+                   np.zeros((0, 2)), z3, np.array([0, 0, 0, 1.0]))
+
+
+def _estimator(spec=None):
+    e = (spec or load_network("nao_walking")).descending["estimate"]
+    return SlopeEstimator(LEGS, e["time_constant"], e["min_load"], e["limit"], 0.01)
+
+
+@pytest.mark.parametrize("slope", [-8.0, 0.0, 11.0])
+def test_a_flat_sole_reads_the_slope(slope):
+    assert _estimator().reading(_reading(0.0, slope)) == pytest.approx(slope, abs=1e-9)
+
+
+def test_the_estimate_follows_a_slope_change_within_a_second():
+    """The shipped filter: from 0 to 11 deg, within 1 s less than 15 % of the step left."""
+    est = _estimator()
+    for k in range(100):
+        est.step(_reading(k * 0.01, 0.0))
+    assert est.step(_reading(1.0, 0.0)) == pytest.approx(0.0, abs=1e-9)
+    values = [est.step(_reading(1.0 + k * 0.01, 11.0)) for k in range(1, 101)]
+    assert values[9] < 11.0 * 0.5             # filtered: not a jump
+    assert abs(values[-1] - 11.0) < 0.15 * 11.0
+
+
+def test_a_sole_in_the_air_does_not_count():
+    """The load weights the soles: the swinging foot's angles are not the ground's."""
+    est = _estimator()
+    on = _reading(0.0, 11.0, load=(50.0, 0.0))
+    on.q[LEGS[1]] += 0.3       # the unloaded right leg swings
+    assert est.reading(on) == pytest.approx(11.0, abs=1e-9)
+    assert est.reading(_reading(0.0, 11.0, load=(1.0, 1.0))) is None   # no load: no reading
+
+
+def _pf_balance(spec, slope):
+    """E minus F output of the ankle PF at zero input, with the controls the maps set."""
+    j = spec.joint("LAnklePitch")
+    alpha = float(j.parameters["PF"]["alpha"])
+    values = {"alpha_MLR": float(j.parameters["PF"].get("alpha_MLR", 1.0)),
+              "theta_MLR": float(j.parameters["PF"].get("theta_MLR", 0.0))}
+    for c in spec.descending["controls"].values():
+        pop_param = c["key"].split(".")[-2:]
+        if c["by"] == "slope" and pop_param[0] == "PF" and "Ankle" in c["key"]:
+            values[pop_param[1]] = float(np.interp(slope, c["at"], c["value"]))
+    out = [1.0 / (1.0 + math.exp(alpha * values["alpha_MLR"] * (-side * values["theta_MLR"])))
+           for side in (1, -1)]
+    return out[0] - out[1]
+
+
+def test_the_ankle_controls_move_the_right_way():
+    """Uphill flexion dominates the ankle, downhill extension (paper Sect. 5.2.2)."""
+    spec = load_network("nao_walking")
+    assert _pf_balance(spec, 11.0) < _pf_balance(spec, 0.0) < _pf_balance(spec, -8.0)
+
+
+def test_the_one_circuit_is_every_scenarios_default():
+    assert {sc.network for sc in SCENARIOS.values()} == {"nao_walking"}
+    assert load_network("nao_walking").descending["enabled"]
+    assert load_network("nao_walking_paper").descending is None      # Fig. 7 as drawn
+
+
+def test_set_reaches_the_maps():
+    spec = load_network("nao_walking", overrides={
+        "descending.controls.ankle_theta.value.2": "0.4", "descending.speed": "0.1"})
+    assert spec.descending["controls"]["ankle_theta"]["value"][2] == 0.4
+    assert spec.descending["speed"] == 0.1
+    for key, value in (("descending.controls.ankle_theta.value.9", "1"),
+                       ("descending.controls.nope.value.0", "1"),
+                       ("descending.controls.ankle_theta.at.0", "99"),
+                       ("descending.speed", "-1"), ("descending.gain", "1")):
+        with pytest.raises(InputError):
+            load_network("nao_walking", overrides={key: value})
+
+
+def _net(tmp_path, table):
+    text = (load_network("nao_walking").path.read_text().split("\n[descending]\n")[0]
+            + "\n[descending]\nspeed = 0.08\n" + table)
+    p = tmp_path / "net.toml"
+    p.write_text(text)
+    return p
+
+
+@pytest.mark.parametrize("table, where", [
+    ("gain = 2\n", "descending.gain"),
+    ("[descending.controls.a]\nkey = '*AnklePitch.PF.theta_MLR'\nby = 'slope'\n"
+     "at = [0, 0]\nvalue = [0, 1]\n", "descending.controls.a.at"),
+    ("[descending.controls.a]\nkey = '*AnklePitch.PF.theta_MLR'\nby = 'slope'\n"
+     "at = [0, 1]\nvalue = [0]\n", "descending.controls.a.value"),
+    ("[descending.controls.a]\nkey = 'Nose.PF.theta_MLR'\nby = 'slope'\n"
+     "at = [0]\nvalue = [0]\n", "descending.controls.a.key"),
+    ("[descending.controls.a]\nkey = 'RG.tau_m'\nby = 'slope'\nat = [0]\nvalue = [0]\n",
+     "descending.controls.a.key"),
+    ("[descending.controls.a]\nkey = 'RG.sigma_s'\nby = 'wind'\nat = [0]\nvalue = [0]\n",
+     "descending.controls.a.by"),
+    ("[descending.controls.a]\nkey = '*AnklePitch.PF.theta_MLR'\nby = 'slope'\nat = [0]\n"
+     "value = [0]\n[descending.controls.b]\nkey = 'LAnklePitch.PF.theta_MLR'\nby = 'speed'\n"
+     "at = [0]\nvalue = [0]\n", "descending.controls.b.key"),
+    ("[descending.slope_estimate]\ntime_constant = 0\n",
+     "descending.slope_estimate.time_constant"),
+])
+def test_a_bad_descending_table_is_one_line(tmp_path, capsys, table, where):
+    p = _net(tmp_path, table)
+    assert main(["network", "check", str(p)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and str(p) in err[0] and where in err[0], err
+
+
+@pytest.mark.parametrize("args, needle", [
+    (["--network", "nao_walking_paper", "--speed", "0.1"], "--speed"),
+    (["--no-descending", "--speed", "0.1"], "--speed"),
+    (["--speed", "0"], "--speed"),
+    (["--at", "1:LAnklePitch.PF.theta_MLR=0.2"], "--no-descending"),
+])
+def test_bad_walk_options_are_one_line(tmp_path, capsys, args, needle):
+    assert main(["walk", "--duration", "0.5", "--out", str(tmp_path / "w"), *args]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and needle in err[0], err
+
+
+@pytest.fixture(scope="module")
+def slope_walk(tmp_path_factory):
+    out = tmp_path_factory.mktemp("desc") / "w"
+    assert main(["walk", "--slope", "11", "--duration", "1.5", "--out", str(out)]) in (0, 1)
+    return out, json.loads((out / "summary.json").read_text())
+
+
+def test_a_walk_records_the_controller(slope_walk):
+    out, summary = slope_walk
+    spec = load_network("nao_walking")
+    assert summary["network"]["name"] == "nao_walking"
+    assert len(summary["network"]["sha256"]) == 64
+    d = summary["descending"]
+    assert set(d["controls"]) == set(spec.descending["controls"])
+    assert d["target_speed_mps"] == spec.descending["speed"]
+    rec = np.load(out / "recording.npz")
+    slope = rec["descending_slope_deg"][:, 0]
+    t = rec["t"]
+    early = slope[(t > 0.05) & (t < 0.3)]         # standing on the slope, before any fall
+    assert np.all(np.abs(early - 11.0) < 2.0), early
+    assert rec["descending_controls"].shape == (len(t), len(spec.descending["controls"]))
+    assert (out / "descending.png").stat().st_size > 0
+
+
+def test_without_the_controller_nothing_is_set(tmp_path):
+    out = tmp_path / "w"
+    main(["walk", "--slope", "11", "--duration", "0.3", "--no-descending", "--out", str(out)])
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["descending"] is None
+    assert "descending_slope_deg" not in np.load(out / "recording.npz").files
