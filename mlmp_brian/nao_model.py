@@ -80,6 +80,9 @@ JOINT_LIMITS = {
 }
 #: joints whose right-side limits are the left ones mirrored (lower, upper) -> (-upper, -lower)
 _MIRRORED = ("HipRoll", "AnkleRoll", "ShoulderRoll", "ElbowRoll")
+#: right-side limits (rad) that are published on their own: RAnklePitch's range is
+#: -67.97...53.40 deg, not the left ankle's -68.15...52.86 deg
+RIGHT_LIMITS = {"RAnklePitch": (-1.1863, 0.9320)}
 
 #: leg motor data (RE-Max 24): no-load speed (rpm) and gear ratios per joint
 LEG_MOTOR_NO_LOAD_RPM = 8000.0
@@ -117,6 +120,7 @@ def joint_limits(name):
     lower, upper, effort, velocity = JOINT_LIMITS["L" + name[1:]]
     if name[1:] in _MIRRORED:
         lower, upper = -upper, -lower
+    lower, upper = RIGHT_LIMITS.get(name, (lower, upper))
     return lower, upper, effort, velocity
 
 

@@ -537,7 +537,7 @@
     <child link="RAnklePitch"/>
     <origin xyz="0 0 -0.1029" rpy="0 0 0"/>
     <axis xyz="0 1 0"/>
-    <limit lower="-1.1894" upper="0.9226" effort="3.023" velocity="6.402"/>
+    <limit lower="-1.1863" upper="0.932" effort="3.023" velocity="6.402"/>
   </joint>
   <joint name="RAnkleRoll" type="revolute">
     <parent link="RAnklePitch"/>

@@ -93,6 +93,11 @@ def test_joint_limits_exact():
                 (lower, upper, effort, velocity), name
     assert nao_model.joint_limits("RHipRoll")[:2] == (-0.7905, 0.3794)
     assert nao_model.joint_limits("RElbowRoll")[:2] == (0.0349, 1.5446)
+    # the right ankle has its own published range (-67.97...53.40 deg), not the left's
+    assert nao_model.joint_limits("RAnklePitch")[:2] == (-1.1863, 0.9320)
+    assert nao_model.joint_limits("LAnklePitch")[:2] == (-1.1894, 0.9226)
+    assert np.allclose(np.degrees(nao_model.joint_limits("RAnklePitch")[:2]), (-67.97, 53.40),
+                       atol=0.005)
     # the published velocities are the motors' no-load speeds through their gears
     for name in ("LHipRoll", "LKneePitch"):
         assert abs(nao_model.leg_motor_velocity(name) - nao_model.joint_limits(name)[3]) < 1e-3
