@@ -58,8 +58,10 @@ from mlmp_brian.perturbations import Perturbations
 from mlmp_brian.sensors import Sensors, fsr_distribution, fsr_reading, sole_load
 from mlmp_brian.servos import SERVO_TIME_CONSTANT, Servos, TargetClipped
 from mlmp_brian.validate import parse_number
+from mlmp_brian.terrain import as_terrain
 from mlmp_brian.world import (GRAVITY, SOLVER_ITERATIONS, WALKING_POSTURE, Robot, build_ground,
-                              check_slope, initial_posture, rotation, spawn_ball)
+                              build_terrain, check_slope, initial_posture, jitter_posture,
+                              rotation, spawn_ball)
 
 # the names other modules import from here
 __all__ = ["NaoBody", "Sensors", "TargetClipped", "WALKING_POSTURE", "GRAVITY", "FALL_HEIGHT",
@@ -72,13 +74,15 @@ FALL_TILT_DEG = 60.0
 
 
 class NaoBody:
-    """A NAO H25 V5 standing on flat or sloped ground in its own PyBullet DIRECT client.
+    """A NAO H25 V5 on flat, sloped or segmented ground in its own PyBullet DIRECT client.
 
     Parameters
     ----------
-    slope_deg : float
+    slope_deg : float, optional
         Ground slope (deg), rising along +x for positive values, falling for
         negative ones.  The robot faces +x with its soles flat on the slope.
+        Default 0, or on a ``terrain`` its first segment's slope (the only value
+        accepted there).
     friction : float
         Coulomb friction coefficient between soles and ground (dimensionless).
     control_dt : float
@@ -106,6 +110,17 @@ class NaoBody:
         its contact points, which stops resisting as the foot rolls onto an edge
         or a corner; a few millimetres to centimetres stands for the rubber
         patches of NAO's soles.
+    terrain : Terrain or str or list of (float, float), optional
+        A ground of segments ``(length m, slope deg)`` (:mod:`mlmp_brian.terrain`)
+        made of static boxes instead of the infinite plane; the robot starts at
+        x = 0, the start of the first segment.  Every segment's slope must pass
+        the same check as ``slope_deg``.
+    posture_jitter : float
+        Each leg joint's initial angle moves by uniform(-posture_jitter,
+        posture_jitter) (rad) drawn from ``np.random.default_rng(seed)``; 0 (the
+        default) starts exactly in the posture.
+    seed : int
+        Seed of the posture jitter.
 
     Raises
     ------
@@ -113,9 +128,17 @@ class NaoBody:
         On a bad time step, friction, slope, URDF path or posture.
     """
 
-    def __init__(self, slope_deg=0.0, friction=1.0, control_dt=0.01, physics_dt=0.001,
-                 urdf=None, posture=None, allow_slip=False, sole_spin=0.0):
+    def __init__(self, slope_deg=None, friction=1.0, control_dt=0.01, physics_dt=0.001,
+                 urdf=None, posture=None, allow_slip=False, sole_spin=0.0, terrain=None,
+                 posture_jitter=0.0, seed=0):
         self._client = None
+        self.terrain = as_terrain(terrain)
+        self.posture_jitter = parse_number(posture_jitter, None, "posture_jitter")
+        if self.posture_jitter < 0:
+            raise InputError(f"posture_jitter must be >= 0 rad, got {posture_jitter}",
+                             key="posture_jitter")
+        self.seed = int(seed)
+        slope_deg = self._start_slope(slope_deg)
         self.sole_spin = parse_number(sole_spin, None, "sole_spin")
         if self.sole_spin < 0:
             raise InputError(f"sole_spin must be >= 0 m, got {sole_spin}", key="sole_spin")
@@ -133,6 +156,8 @@ class NaoBody:
                              f"physics_dt = {physics_dt} s", key="control_dt")
         self.steps_per_tick = int(n)
         check_slope(self.slope_deg, self.friction, allow_slip)
+        for _, slope in (self.terrain.segments if self.terrain is not None else ()):
+            check_slope(slope, self.friction, allow_slip)
 
         path = Path(urdf) if urdf is not None else nao_model.default_urdf_path()
         if not path.is_file():
@@ -142,8 +167,12 @@ class NaoBody:
         self._client = p.connect(p.DIRECT)
         self._kw = {"physicsClientId": self._client}
         try:
-            self.ground_id, self.ground_normal = build_ground(
-                self._kw, self.slope_deg, self.friction, self.physics_dt)
+            if self.terrain is None:
+                self.ground_id, self.ground_normal = build_ground(
+                    self._kw, self.slope_deg, self.friction, self.physics_dt)
+            else:
+                self.ground_id, self.ground_normal = build_terrain(
+                    self._kw, self.terrain, self.friction, self.physics_dt)
             self._load_robot(path)
             self._place(posture)
         except BaseException:
@@ -151,6 +180,16 @@ class NaoBody:
             raise
 
     # ------------------------------------------------------------------ set-up
+    def _start_slope(self, slope_deg):
+        """The slope the robot starts on: ``slope_deg``, or the terrain's first one."""
+        if self.terrain is None:
+            return 0.0 if slope_deg is None else slope_deg
+        first = self.terrain.segments[0][1]
+        if slope_deg is not None and parse_number(slope_deg, None, "slope_deg") != first:
+            raise InputError(f"slope_deg = {slope_deg} on a terrain whose first segment's "
+                             f"slope is {first} deg: give the terrain alone", key="slope_deg")
+        return first
+
     def _load_robot(self, path):
         self._robot = robot = Robot(self._kw, path, self.sole_spin)
         self.robot_id = robot.id
@@ -168,7 +207,8 @@ class NaoBody:
         self._accel_world = np.zeros(3)
 
     def _place(self, posture):
-        self.set_targets(initial_posture(posture, self.slope_deg))
+        start = initial_posture(posture, self.slope_deg)
+        self.set_targets(jitter_posture(start, self.posture_jitter, self.seed))
         self._robot.place(self._servos.targets, self.slope_deg, self.ground_normal)
         self._v_prev = np.zeros(3)
         self._servos.live = True
@@ -322,7 +362,16 @@ class NaoBody:
         return self._robot.sole_outline(foot)[:, :2]
 
     def _ground_height(self, x):
+        if self.terrain is not None:
+            return self.terrain.height_at(x)
         return x * math.tan(math.radians(self.slope_deg))
+
+    def ground_slope_deg(self, x):
+        """The true slope (deg) of the ground under ``x`` (m): simulator ground truth,
+        for plots and evaluation only (never a sensor of the controller)."""
+        if self.terrain is not None:
+            return self.terrain.slope_at(x)
+        return self.slope_deg
 
     def sensors(self):
         """Read every sensor at the current time.
@@ -377,9 +426,14 @@ class NaoBody:
         return self._robot.link_masses()
 
     def torso_height(self):
-        """Height (m) of the torso frame origin above the ground, along the ground normal."""
+        """Height (m) of the torso frame origin above the ground, along the ground normal
+        (on a terrain: of the segment under the torso)."""
         com, orientation = p.getBasePositionAndOrientation(self.robot_id, **self._kw)
         torso, _ = self._robot.torso_frame(com, orientation)
+        if self.terrain is not None:
+            x = float(torso[0])
+            below = np.array([x, 0.0, self.terrain.height_at(x)])
+            return float(self.terrain.normal_at(x) @ (torso - below))
         return float(self.ground_normal @ torso)
 
     def torso_tilt_deg(self):

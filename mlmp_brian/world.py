@@ -2,7 +2,8 @@
 
 Everything here runs in the body's own client (``kw`` is
 ``{"physicsClientId": id}``): :func:`build_ground` makes the flat or sloped
-plane, :class:`Robot` loads the NAO model, looks up its joints and feet and
+plane, :func:`build_terrain` a ground of segments (one static box each),
+:class:`Robot` loads the NAO model, looks up its joints and feet and
 puts it on the ground in a posture.  The body calls these once, when it is
 made; afterwards it only steps, reads and commands.
 """
@@ -31,6 +32,13 @@ WALKING_POSTURE = {
 }
 #: the foot links, left then right (foot index 0 and 1 everywhere)
 FEET = ("LFoot", "RFoot")
+#: the leg joints without their side (the ones the initial posture jitter moves)
+LEG_JOINTS = ("HipYawPitch", "HipRoll", "HipPitch", "KneePitch", "AnklePitch", "AnkleRoll")
+#: a terrain's boxes (m): how far the ground goes on behind the start and past the
+#: end, half their width across the walking direction and half their thickness
+TERRAIN_MARGIN = 20.0
+TERRAIN_HALF_WIDTH = 5.0
+TERRAIN_HALF_THICKNESS = 0.1
 
 
 def rotation(quaternion):
@@ -61,13 +69,14 @@ def check_slope(slope_deg, friction, allow_slip):
             f"friction {friction}: the soles slide once tan(slope) > friction, i.e. "
             f"beyond atan({friction}) = {limit:.1f} deg (raise the friction, or pass "
             "allow_slip=True to simulate the slide)", key="slope_deg")
-    lower, upper = nao_model.joint_limits("LAnklePitch")[:2]
-    ankle = WALKING_POSTURE["LAnklePitch"] - theta
-    if not lower <= ankle <= upper:
-        raise InputError(
-            f"slope of {slope_deg} deg: keeping the soles flat in the walking posture "
-            f"needs AnklePitch {ankle:.3f} rad, outside its limits [{lower}, {upper}]",
-            key="slope_deg")
+    for side in "LR":   # the two ankles' published ranges differ
+        lower, upper = nao_model.joint_limits(side + "AnklePitch")[:2]
+        ankle = WALKING_POSTURE[side + "AnklePitch"] - theta
+        if not lower <= ankle <= upper:
+            raise InputError(
+                f"slope of {slope_deg} deg: keeping the soles flat in the walking posture "
+                f"needs {side}AnklePitch {ankle:.3f} rad, outside its limits [{lower}, {upper}]",
+                key="slope_deg")
 
 
 def initial_posture(posture, slope_deg):
@@ -80,6 +89,108 @@ def initial_posture(posture, slope_deg):
     elif not isinstance(posture, dict):
         raise InputError("posture must be a dict joint name -> angle (rad)", key="posture")
     return posture
+
+
+def jitter_posture(posture, jitter, seed):
+    """``posture`` with each leg joint's angle moved by uniform(-jitter, jitter) (rad).
+
+    The draws come from ``np.random.default_rng(seed)``, one per leg joint in
+    model order; RHipYawPitch is skipped (it follows the left one: one motor).
+    Joints the posture does not name start from 0.  Returns a new dict.
+    """
+    out = dict(posture)
+    if jitter == 0:
+        return out
+    rng = np.random.default_rng(seed)
+    for name in nao_model.joint_names():
+        if name[1:] in LEG_JOINTS and name != "RHipYawPitch":
+            out[name] = out.get(name, 0.0) + float(rng.uniform(-jitter, jitter))
+    return out
+
+
+def _engine(kw, physics_dt):
+    """Gravity and the solver settings, the same for every ground."""
+    p.setGravity(0, 0, -GRAVITY, **kw)
+    p.setPhysicsEngineParameter(fixedTimeStep=physics_dt, numSolverIterations=SOLVER_ITERATIONS,
+                                deterministicOverlappingPairs=1, **kw)
+
+
+def _ground_friction(kw, ground, friction):
+    # Bullet combines spinning friction as s_a * mu_b + s_b * mu_a: with the
+    # ground's at 0, a sole's contact gets sole_spin * friction (see NaoBody)
+    p.changeDynamics(ground, -1, lateralFriction=friction, spinningFriction=0.0,
+                     rollingFriction=0.0, restitution=0.0, **kw)
+
+
+def _segment_boxes(terrain):
+    """Centre (m), half extents (m) and quaternion of one box per terrain segment.
+
+    Each box's top face is its segment's surface.  The first box reaches
+    :data:`TERRAIN_MARGIN` behind x = 0, the last that far past the end.  Where
+    the ground bends upwards (a valley) both boxes go on by the wedge between
+    their end faces (hidden under the next surface); at a crest they stop at
+    the corner, where their top faces meet, so nothing sticks out.
+    """
+    segs = terrain.segments
+    n = len(segs)
+    ext = np.zeros((n, 2))            # extension (m) behind the start, past the end
+    ext[0, 0] = ext[-1, 1] = TERRAIN_MARGIN
+    for k in range(n - 1):
+        bend = math.radians(segs[k + 1][1] - segs[k][1])
+        if bend > 0:
+            wedge = 2 * TERRAIN_HALF_THICKNESS * math.tan(bend) + 1e-3
+            ext[k, 1] = max(ext[k, 1], wedge)
+            ext[k + 1, 0] = max(ext[k + 1, 0], wedge)
+    boxes = []
+    for k, (length, slope) in enumerate(segs):
+        theta = math.radians(slope)
+        d = np.array([math.cos(theta), 0.0, math.sin(theta)])
+        normal = np.array([-math.sin(theta), 0.0, math.cos(theta)])
+        a = np.array([terrain.vertices[k, 0], 0.0, terrain.vertices[k, 1]])
+        top = a + d * (length + ext[k, 1] - ext[k, 0]) / 2
+        half = ((length + ext[k].sum()) / 2, TERRAIN_HALF_WIDTH, TERRAIN_HALF_THICKNESS)
+        boxes.append((top - normal * TERRAIN_HALF_THICKNESS, half,
+                      p.getQuaternionFromEuler((0.0, -theta, 0.0))))
+    return boxes
+
+
+def build_terrain(kw, terrain, friction, physics_dt):
+    """Set gravity and the solver, and make a ground of static boxes, one per segment.
+
+    Parameters
+    ----------
+    kw : dict
+        ``{"physicsClientId": id}`` of the body's client.
+    terrain : Terrain
+        The segments (:mod:`mlmp_brian.terrain`).
+    friction : float
+        Coulomb friction coefficient of the ground (as the plane's).
+    physics_dt : float
+        Physics step (s).
+
+    Returns
+    -------
+    ground_id : int
+        One static body whose compound shape holds every box, so contacts
+        with "the ground" are contacts with this body.
+    ground_normal : ndarray, shape (3,)
+        The first segment's upward unit normal (where the robot starts).
+    """
+    _engine(kw, physics_dt)
+    boxes = _segment_boxes(terrain)
+    frames = {"collisionFramePositions": [b[0].tolist() for b in boxes],
+              "collisionFrameOrientations": [b[2] for b in boxes]}
+    shape = p.createCollisionShapeArray([p.GEOM_BOX] * len(boxes),
+                                        halfExtents=[b[1] for b in boxes], **frames, **kw)
+    visual = p.createVisualShapeArray(
+        [p.GEOM_BOX] * len(boxes), halfExtents=[b[1] for b in boxes],
+        rgbaColors=[(0.55, 0.6, 0.55, 1) if k % 2 == 0 else (0.5, 0.55, 0.6, 1)
+                    for k in range(len(boxes))],
+        visualFramePositions=frames["collisionFramePositions"],
+        visualFrameOrientations=frames["collisionFrameOrientations"], **kw)
+    ground = p.createMultiBody(0, shape, visual, basePosition=(0, 0, 0), **kw)
+    _ground_friction(kw, ground, friction)
+    return ground, terrain.normal_at(0.0)
 
 
 def build_ground(kw, slope_deg, friction, physics_dt):
@@ -102,9 +213,7 @@ def build_ground(kw, slope_deg, friction, physics_dt):
     ground_normal : ndarray, shape (3,)
         The plane's upward unit normal.
     """
-    p.setGravity(0, 0, -GRAVITY, **kw)
-    p.setPhysicsEngineParameter(fixedTimeStep=physics_dt, numSolverIterations=SOLVER_ITERATIONS,
-                                deterministicOverlappingPairs=1, **kw)
+    _engine(kw, physics_dt)
     theta = math.radians(slope_deg)
     # a positive slope rises along +x: the plane is turned by -theta about y
     orientation = p.getQuaternionFromEuler((0.0, -theta, 0.0))
@@ -114,10 +223,7 @@ def build_ground(kw, slope_deg, friction, physics_dt):
                                  rgbaColor=(0.55, 0.6, 0.55, 1), **kw)
     ground = p.createMultiBody(0, shape, visual, basePosition=(0, 0, 0),
                                baseOrientation=orientation, **kw)
-    # Bullet combines spinning friction as s_a * mu_b + s_b * mu_a: with the
-    # ground's at 0, a sole's contact gets sole_spin * friction (see NaoBody)
-    p.changeDynamics(ground, -1, lateralFriction=friction, spinningFriction=0.0,
-                     rollingFriction=0.0, restitution=0.0, **kw)
+    _ground_friction(kw, ground, friction)
     return ground, normal
 
 
