@@ -57,10 +57,11 @@ from mlmp_brian.geometry import convex_hull
 from mlmp_brian.perturbations import Perturbations
 from mlmp_brian.sensors import Sensors, fsr_distribution, fsr_reading, sole_load
 from mlmp_brian.servos import SERVO_TIME_CONSTANT, Servos, TargetClipped
-from mlmp_brian.validate import parse_number
 from mlmp_brian.terrain import as_terrain
+from mlmp_brian.validate import parse_number
 from mlmp_brian.world import (GRAVITY, SOLVER_ITERATIONS, WALKING_POSTURE, Robot, build_ground,
-                              build_terrain, check_slope, initial_posture, jitter_posture,
+                              build_terrain, check_slope, check_terrain, initial_posture,
+                              jitter_posture,
                               rotation, spawn_ball)
 
 # the names other modules import from here
@@ -156,8 +157,8 @@ class NaoBody:
                              f"physics_dt = {physics_dt} s", key="control_dt")
         self.steps_per_tick = int(n)
         check_slope(self.slope_deg, self.friction, allow_slip)
-        for _, slope in (self.terrain.segments if self.terrain is not None else ()):
-            check_slope(slope, self.friction, allow_slip)
+        if self.terrain is not None:
+            check_terrain(self.terrain, self.friction, allow_slip)
 
         path = Path(urdf) if urdf is not None else nao_model.default_urdf_path()
         if not path.is_file():

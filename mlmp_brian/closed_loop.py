@@ -85,6 +85,8 @@ class LoopConfig:
     stop_after_fall: float = 1.0        # keep simulating this long after a fall
     video_every: int = 0                # capture a frame every N ticks (0: no video)
     inject_nan_at: float = None         # testing: put a NaN into the RG layer at this time
+    terrain: list = None                # (length m, slope deg) segments; None: the plane
+    posture_jitter: float = 0.005       # rad, uniform per leg joint, from the seed
 
 
 def order_summed_updaters(cpg):
@@ -137,7 +139,8 @@ class ClosedLoop:
             body["sole_spin"] = config.sole_spin
         self.body = NaoBody(slope_deg=config.slope_deg, friction=config.friction,
                             control_dt=cdt, physics_dt=config.physics_dt,
-                            sole_spin=body["sole_spin"],
+                            sole_spin=body["sole_spin"], terrain=config.terrain,
+                            posture_jitter=config.posture_jitter, seed=config.seed,
                             posture=start_posture(spec, config.slope_deg)
                             if body["start"] == "network" else None)
         try:
@@ -174,7 +177,8 @@ class ClosedLoop:
                                       self.pulses, cfg.control_dt, enabled=cfg.reflex)
 
     def _prepare(self, recorder):
-        # the seed's only role: the RG layer's random initial state
+        # the seed's roles: the RG layer's random initial state, and (in NaoBody, from
+        # a generator of its own) the jitter of the initial posture
         rng = np.random.default_rng(self.config.seed)
         self.V[:] = rng.normal(0.0, 1e-3, size=self.V.shape)
         self.phase_reset.start_pulses(self.pulses)     # the authors' anti-phase pulses
@@ -258,7 +262,7 @@ class ClosedLoop:
             self.phase_reset.step(s, t, self.pulses)
         self.programs.step(s, t)
         self.pulses.current(t, self.i_drive)
-        self.recorder.record(s, targets, self.recorded)
+        self.recorder.record(s, targets, self.recorded, body.ground_slope_deg(s.com[0]))
         self._after_tick(s)
 
     def _after_tick(self, s):

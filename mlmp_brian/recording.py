@@ -17,6 +17,9 @@ from mlmp_brian.provenance import atomic_path
 #: the body readings recorded at every tick: Sensors field -> shape of one reading
 BODY_FIELDS = {"fsr": (2, 4), "contact": (2,), "torso_rpy": (3,), "gyro": (3,),
                "accel": (3,), "com": (3,), "base_position": (3,)}
+#: the simulator's ground truth recorded at every tick (deg): the slope of the ground
+#: under the CoM, for plots and evaluation only -- no part of the loop reads it
+TRUTH_FIELD = "true_slope_deg"
 
 
 class Recorder:
@@ -51,6 +54,7 @@ class Recorder:
             self.data[key] = np.zeros((n,) + np.shape(values), f)
         for key, shape in BODY_FIELDS.items():
             self.data[key] = np.zeros((n,) + shape, np.bool_ if key == "contact" else f)
+        self.data[TRUTH_FIELD] = np.full(n, np.nan, f)
         self.meta = dict(meta)
         self._monitors = None
 
@@ -67,10 +71,11 @@ class Recorder:
         }
         return list(self._monitors.values())
 
-    def record(self, sensors, targets, network):
+    def record(self, sensors, targets, network, true_slope_deg=np.nan):
         """Store one tick: the body's ``sensors`` (time s, joint angles rad, ...),
-        the joint ``targets`` (rad) and the ``network`` arrays (name -> values, the
-        names given at construction)."""
+        the joint ``targets`` (rad), the ``network`` arrays (name -> values, the
+        names given at construction) and the true ground slope under the CoM
+        (deg; ground truth for plots and evaluation, never fed back)."""
         k = self.n
         if k >= self.capacity:
             return
@@ -83,6 +88,7 @@ class Recorder:
             d[key][k] = values
         for key in BODY_FIELDS:
             d[key][k] = getattr(sensors, key)
+        d[TRUTH_FIELD][k] = true_slope_deg
         self.n += 1
 
     def finish(self):

@@ -11,6 +11,8 @@ from mlmp_brian.errors import InputError
 #: the paper's uphill ankle modulation (Sect. 5.2.2), for 11 deg
 UPHILL_SLOPE_DEG = 11.0
 UPHILL_MODULATION = {"*AnklePitch.PF.alpha_MLR": -0.2, "*AnklePitch.PF.theta_MLR": 0.15}
+#: the course scenario's ground: (length m, slope deg) segments, written as --terrain takes them
+COURSE_TERRAIN = "1.5:0,1.5:11,1:0,1.5:-8,2:0"
 #: Fig. 8: 10 N on a 22 kg biped, held for a whole step
 PAPER_PHASE_RESET_FORCE_N = 10.0
 PAPER_PHASE_RESET_MASS_KG = 22.0
@@ -29,6 +31,9 @@ class Scenario:
         Simulated time (s).
     slope_deg : float
         Ground slope (deg; positive uphill along the walking direction).
+    terrain : str, optional
+        Ground of segments ``"LENGTH:SLOPE,..."`` (m, deg; :mod:`mlmp_brian.terrain`)
+        instead of the infinite plane of ``slope_deg``.
     pushes : list of tuple
         ``(force N, duration s, start s, direction deg)``.
     phase_resetting, reflex : bool
@@ -49,6 +54,7 @@ class Scenario:
     network: str = "nao_walking_long_steps"
     duration: float = 20.0
     slope_deg: float = 0.0
+    terrain: str = None
     pushes: list = field(default_factory=list)
     phase_resetting: bool = True
     reflex: bool = True
@@ -87,6 +93,10 @@ SCENARIOS = {
                             "22 kg)", duration=12.0, compare_phase_resetting=True, reflex=False,
                             network="nao_walking_quarter"),
 }
+SCENARIOS["course"] = Scenario(
+    "course", "a course of segments: 1.5 m flat, 1.5 m up 11 deg, 1 m flat, 1.5 m down 8 deg, "
+    "2 m flat; summary.json says whether the CoM passed the last segment's start",
+    duration=150.0, terrain=COURSE_TERRAIN)
 #: other names accepted for a scenario
 ALIASES = {"walk": "flat"}
 

@@ -55,8 +55,9 @@ class Terrain:
             ok = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in
                      (length, slope))
             if not ok or not (math.isfinite(length) and math.isfinite(slope)) or length <= 0:
-                raise InputError(f"segment {n + 1} is {length!r}:{slope!r}, expected a finite "
-                                 f"length > 0 m and a finite slope; {EXPECTED}", key=source)
+                raise InputError(f"segment {n + 1} is {length!r}:{slope!r}: expected a length "
+                                 "> 0 m and a finite slope (deg), e.g. 1.5:0,1.5:11,1:0",
+                                 key=source)
             if abs(slope) >= 90.0:
                 raise InputError(f"segment {n + 1} has a slope of {slope} deg; expected "
                                  "|slope| < 90 deg", key=source)

@@ -79,6 +79,16 @@ def check_slope(slope_deg, friction, allow_slip):
                 key="slope_deg")
 
 
+def check_terrain(terrain, friction, allow_slip, source="terrain"):
+    """:func:`check_slope` for every segment of ``terrain``; an error names ``source``
+    and the segment."""
+    for n, (_, slope) in enumerate(terrain.segments):
+        try:
+            check_slope(slope, friction, allow_slip)
+        except InputError as exc:
+            raise InputError(f"segment {n + 1}: {exc.message}", key=source) from None
+
+
 def initial_posture(posture, slope_deg):
     """The posture to start in: ``posture``, or the walking one with flat soles on the slope."""
     if posture is None:

@@ -12,20 +12,25 @@ into a :class:`~mlmp_brian.experiments.walk.WalkOptions`.
 """
 from mlmp_brian.errors import InputError
 
-SCENARIO_NAMES = ("flat", "uphill", "long", "push", "phase-reset")
+SCENARIO_NAMES = ("flat", "uphill", "long", "push", "phase-reset", "course")
 
 
 def register(subparsers):
     parser = subparsers.add_parser(
         "walk", help="walk the NAO with the MLMP-CPG in PyBullet (flat, uphill, long, push, "
-                     "phase-reset)",
+                     "phase-reset, course)",
         description="Closed-loop walk of the simulated NAO driven by the MLMP-CPG. Without "
                     "options: 20 s on flat ground.")
     parser.add_argument("--scenario", default="flat", metavar="NAME",
                         help=f"one of {', '.join(SCENARIO_NAMES)} (default flat)")
     parser.add_argument("--duration", type=float, default=None, help="simulated time (s)")
     parser.add_argument("--slope", type=float, default=None, metavar="DEG",
-                        help="ground slope (deg, positive uphill, negative downhill)")
+                        help="ground slope (deg, positive uphill, negative downhill): one "
+                             "infinite plane")
+    parser.add_argument("--terrain", default=None, metavar="LENGTH:SLOPE,...",
+                        help="ground of straight segments, m along the ground and deg, from "
+                             "x = 0 where the robot starts, e.g. 1.5:0,1.5:11,1:0 (not with "
+                             "--slope; the course scenario's: 1.5:0,1.5:11,1:0,1.5:-8,2:0)")
     parser.add_argument("--push", action="append", default=None, metavar="N:DURATION:TIME[:DIR]",
                         help="a push of N newtons for DURATION s at TIME s; DIR deg of the "
                              "heading (0 from behind, 180 from the front, 90 towards the left); "
@@ -47,7 +52,11 @@ def register(subparsers):
                         help="torsional friction of the sole contacts (m; default the "
                              "network's [body] sole_spin, else 0)")
     parser.add_argument("--seed", type=int, default=0,
-                        help="seed of the initial membrane potentials (default 0)")
+                        help="seed of the initial membrane potentials and of the posture "
+                             "jitter (default 0)")
+    parser.add_argument("--posture-jitter", dest="posture_jitter", type=float, default=None,
+                        metavar="RAD", help="each leg joint's initial angle + uniform(-RAD, "
+                        "RAD) from the seed (default 0.005; 0 turns it off)")
     parser.add_argument("--video", action="store_true", help="also write an MP4 video")
     parser.add_argument("--network", default=None, metavar="FILE",
                         help="network file or shipped name (default the scenario's: "
@@ -75,6 +84,7 @@ def options_from(args):
             raise InputError(f"expected KEY=VALUE, got {item!r}", key="--set")
         settings.append(tuple(item.split("=", 1)))
     return WalkOptions(scenario=args.scenario, duration=args.duration, slope=args.slope,
+                       terrain=args.terrain, posture_jitter=args.posture_jitter,
                        pushes=args.push, phase_resetting=args.phase_resetting,
                        reflex=args.reflex, slope_modulation=args.slope_modulation,
                        sole_spin=args.sole_spin, seed=args.seed, video=args.video,

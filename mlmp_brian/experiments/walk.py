@@ -41,7 +41,10 @@ class WalkOptions:
     duration : float, optional
         Simulated time (s).
     slope : float, optional
-        Ground slope (deg, positive uphill).
+        Ground slope (deg, positive uphill): the infinite plane.
+    terrain : str or list of (float, float), optional
+        Ground of segments instead of the plane: ``"LENGTH:SLOPE,..."`` or
+        ``[(length m, slope deg), ...]`` (:mod:`mlmp_brian.terrain`); not with ``slope``.
     pushes : list, optional
         Pushes replacing the scenario's: ``"N:DURATION:TIME[:DIR]"`` strings (N, s, s,
         deg of the heading, 0 from behind) or ``(force N, duration s, start s, dir deg)``.
@@ -51,7 +54,10 @@ class WalkOptions:
     sole_spin : float, optional
         Torsional friction of the sole contacts (m); None: the network's [body] value.
     seed : int
-        Seed of the initial membrane potentials.
+        Seed of the initial membrane potentials and of the posture jitter.
+    posture_jitter : float, optional
+        Each leg joint's initial angle + uniform(-j, j) (rad) from the seed; None:
+        :class:`~mlmp_brian.closed_loop.LoopConfig`'s default, 0 turns it off.
     video : bool
         Also write an MP4 video and a snapshot.
     network : str, optional
@@ -65,12 +71,14 @@ class WalkOptions:
     scenario: str = "flat"
     duration: float = None
     slope: float = None
+    terrain: object = None
     pushes: list = None
     phase_resetting: bool = None
     reflex: bool = None
     slope_modulation: bool = None
     sole_spin: float = None
     seed: int = 0
+    posture_jitter: float = None
     video: bool = False
     network: str = None
     settings: list = field(default_factory=list)
@@ -94,10 +102,26 @@ def _override_scenario(sc, options):
         if not (math.isfinite(options.duration) and options.duration > 0):
             raise InputError(f"duration must be > 0 s, got {options.duration}", key="--duration")
         sc.duration = options.duration
+    if options.slope is not None and options.terrain is not None:
+        raise InputError("give --slope (one infinite plane) or --terrain (segments), not both",
+                         key="--terrain")
     if options.slope is not None:
         if not math.isfinite(options.slope):
             raise InputError("slope must be finite", key="--slope")
         sc.slope_deg = options.slope
+        sc.terrain = None
+    if options.terrain is not None:
+        sc.terrain = options.terrain
+    if sc.terrain is not None:   # the robot starts on the first segment
+        from mlmp_brian.terrain import as_terrain
+        from mlmp_brian.closed_loop import LoopConfig
+        from mlmp_brian.world import check_terrain
+        sc.terrain = as_terrain(sc.terrain)
+        check_terrain(sc.terrain, LoopConfig.friction, False, "--terrain")
+        sc.slope_deg = sc.terrain.segments[0][1]
+    jitter = options.posture_jitter
+    if jitter is not None and not (math.isfinite(jitter) and jitter >= 0):
+        raise InputError(f"expected a jitter >= 0 rad, got {jitter}", key="--posture-jitter")
     spin = options.sole_spin
     if spin is not None and not (math.isfinite(spin) and spin >= 0):
         raise InputError(f"expected a torsional friction >= 0 m, got {spin}", key="--sole-spin")
@@ -133,7 +157,10 @@ def prepare(options):
     config = LoopConfig(duration=sc.duration, slope_deg=sc.slope_deg, pushes=list(sc.pushes),
                         phase_resetting=sc.phase_resetting, reflex=sc.reflex,
                         schedule=schedule, seed=options.seed, sole_spin=options.sole_spin,
-                        video_every=4 if options.video else 0)
+                        video_every=4 if options.video else 0,
+                        terrain=None if sc.terrain is None else list(sc.terrain.segments))
+    if options.posture_jitter is not None:
+        config.posture_jitter = float(options.posture_jitter)
     return sc, spec, config, settings
 
 
@@ -152,7 +179,21 @@ def _loop_facts(loop, rec, failure, wall, config):
         "total_mass_kg": loop.body.total_mass(),
         "sole_spin_m": loop.body.sole_spin,
         "standing_at_end": not loop.body.fell(),
+        "reached_end_at_s": reached_end_at(rec, loop.body.terrain, loop.fell_at),
     }
+
+
+def reached_end_at(rec, terrain, fell_at):
+    """First time (s) the CoM's x passed the terrain's last segment's start before any
+    fall, or None (also on the plane, ``terrain`` None)."""
+    import numpy as np
+    if terrain is None or len(rec["t"]) == 0:
+        return None
+    past = rec["com"][:, 0] >= terrain.end_start
+    if fell_at is not None:
+        past &= rec["t"] < fell_at
+    hits = np.flatnonzero(past)
+    return float(rec["t"][hits[0]]) if len(hits) else None
 
 
 def simulate(spec, config, out_dir=None, video=False, label="walk", record_name="recording.npz",
@@ -208,6 +249,7 @@ def summary_of(sc, config, facts, seed, settings):
                              "heading_change_deg", "steps", "step_length_m",
                              "cadence_steps_per_s")},
         "slope_deg": config.slope_deg,
+        "posture_jitter_rad": config.posture_jitter,
         "sole_spin_m": facts["sole_spin_m"],
         "push": [{"force_n": f, "duration_s": d, "start_s": s, "direction_deg": a}
                  for f, d, s, a in config.pushes] or None,
@@ -227,6 +269,10 @@ def summary_of(sc, config, facts, seed, settings):
     out["program_mirrored"] = facts["program_mirrored"]
     out["walking_time_s"] = g["walking_time_s"]
     out["total_mass_kg"] = facts["total_mass_kg"]
+    if config.terrain is not None:
+        out["terrain"] = [list(s) for s in config.terrain]
+        out["reached_end"] = facts["reached_end_at_s"] is not None
+        out["reached_end_at"] = facts["reached_end_at_s"]
     out["settings"] = {k: str(v) for k, v in settings.items()}
     return out
 
