@@ -192,7 +192,8 @@ class WalkTask:
 
     Swept names are ``--set`` keys of the scenario's network (or of the base's
     ``network``, a file or shipped name that replaces the scenario's), the walk options
-    ``scenario`` and ``slope`` (degrees), the switches ``reflex``,
+    ``scenario``, ``slope`` (degrees), ``terrain`` (``"LENGTH:SLOPE,..."``, m and deg;
+    not with ``slope``) and ``posture_jitter`` (rad), the switches ``reflex``,
     ``phase_resetting`` and ``slope_modulation``, and one push given as
     ``push.force`` (N), ``push.duration`` (s), ``push.time`` (s) and
     ``push.direction`` (deg, 0 from behind).  The walk runs in the process that
@@ -202,11 +203,12 @@ class WalkTask:
 
     name = "walk"
     base_keys = {"scenario", "network", "duration", "set", "push", "slope", "reflex",
-                 "phase_resetting", "slope_modulation", "sole_spin", "at"}
+                 "phase_resetting", "slope_modulation", "sole_spin", "at", "terrain",
+                 "posture_jitter"}
     #: the loop's switches (the WalkOptions fields of the same names)
     switches = ("reflex", "phase_resetting", "slope_modulation")
     option_keys = {"scenario", "slope", "duration", "push.force", "push.duration",
-                   "push.time", "push.direction"} | set(switches)
+                   "push.time", "push.direction", "terrain", "posture_jitter"} | set(switches)
     isolation = "worker"
 
     def check_base(self, base, source):
@@ -220,6 +222,11 @@ class WalkTask:
         if "duration" in base:
             number(base["duration"], source, "base.duration", positive=True)
         number(base.get("slope", 0.0), source, "base.slope")
+        if "terrain" in base:
+            self._check_terrain(base["terrain"], source, "base.terrain")
+        self._one_ground(set(base), source, "base.terrain")
+        if "posture_jitter" in base:
+            number(base["posture_jitter"], source, "base.posture_jitter", minimum=0, unit="rad")
         for key in self.switches:
             if key in base:
                 flag(base[key], source, f"base.{key}")
@@ -236,6 +243,26 @@ class WalkTask:
                 parse_push(str(p))
             except InputError as exc:
                 raise InputError(exc.message, source, f"base.push[{n}]") from None
+
+    @staticmethod
+    def _one_ground(names, source, key):
+        """``slope`` and ``terrain`` are two grounds: at most one of them."""
+        if {"slope", "terrain"} <= names:
+            raise InputError("give slope (one infinite plane) or terrain (segments), not "
+                             "both", source, key)
+
+    @staticmethod
+    def _check_terrain(text, source, key):
+        """``terrain = "LENGTH:SLOPE,..."``: the ground's segments (``mlmp walk --terrain``)."""
+        from mlmp_brian.closed_loop import LoopConfig
+        from mlmp_brian.terrain import parse_terrain
+        from mlmp_brian.world import check_terrain
+        if not isinstance(text, str):
+            raise InputError("expected a string 'LENGTH:SLOPE,...' (m, deg)", source, key)
+        try:
+            check_terrain(parse_terrain(text), LoopConfig.friction, False)
+        except InputError as exc:
+            raise InputError(exc.message, source, key) from None
 
     @staticmethod
     def _check_schedule(items, source):
@@ -275,12 +302,18 @@ class WalkTask:
         for v in vals:
             if key in self.switches:
                 flag(v, source, f"vary.{key}")
+            elif key == "terrain":
+                self._check_terrain(v, source, "vary.terrain")
+            elif key == "posture_jitter":
+                number(v, source, "vary.posture_jitter", minimum=0, unit="rad")
             elif key != "scenario":   # scenarios are checked with their networks
                 number(v, source, f"vary.{key}", positive=key in ("duration", "push.duration"))
 
     def check_params(self, base, values, source):
         """Check the base and every swept value (``values``: name -> list of values)."""
         self.check_base(base, source)
+        self._one_ground(set(base) | set(values), source,
+                         "vary.terrain" if "terrain" in values else "vary.slope")
         networks = self._networks(base, values, source)
         for key, vals in values.items():
             if key in self.option_keys:
@@ -312,10 +345,13 @@ class WalkTask:
             pushes.append(":".join(str(float(x)) for x in push))
         duration = params.get("duration", base.get("duration"))
         slope = params.get("slope", base.get("slope"))
+        terrain = params.get("terrain", base.get("terrain"))
+        jitter = params.get("posture_jitter", base.get("posture_jitter"))
         return WalkOptions(
             scenario=str(params.get("scenario", base["scenario"])), network=base.get("network"),
             duration=None if duration is None else float(duration),
-            slope=None if slope is None else float(slope),
+            slope=None if slope is None else float(slope), terrain=terrain,
+            posture_jitter=None if jitter is None else float(jitter),
             pushes=pushes or None, seed=int(seed), settings=list(sets.items()),
             sole_spin=base.get("sole_spin"), schedule=[str(x) for x in base.get("at", [])],
             **{k: params.get(k, base.get(k)) for k in self.switches})

@@ -21,7 +21,8 @@ _TUNE_KEYS = {"name", "description", "network", "sampler", "trials", "population
 _BOUND_KEYS = {"low", "high", "log", "init"}
 #: the keys of one [[walks]] entry: ``mlmp walk`` options, its seeds and a folder name
 WALK_KEYS = {"name", "scenario", "duration", "seeds", "network", "slope", "push", "sole_spin",
-             "phase_resetting", "reflex", "slope_modulation", "at", "set"}
+             "phase_resetting", "reflex", "slope_modulation", "at", "set", "terrain",
+             "posture_jitter"}
 _SCORE_KEYS = {"direction", "weights", "fall_penalty", "constraints", "objectives"}
 _CONSTRAINT_KEYS = {"metric", "min", "max"}
 _OBJECTIVE_KEYS = {"name", "weights", "direction"}
