@@ -156,8 +156,9 @@ class NaoBody:
             raise InputError(f"control_dt = {control_dt} s is not a whole multiple of "
                              f"physics_dt = {physics_dt} s", key="control_dt")
         self.steps_per_tick = int(n)
-        check_slope(self.slope_deg, self.friction, allow_slip)
-        if self.terrain is not None:
+        if self.terrain is None:
+            check_slope(self.slope_deg, self.friction, allow_slip)
+        else:
             check_terrain(self.terrain, self.friction, allow_slip)
 
         path = Path(urdf) if urdf is not None else nao_model.default_urdf_path()
