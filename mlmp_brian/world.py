@@ -167,24 +167,10 @@ def _segment_boxes(terrain):
 def build_terrain(kw, terrain, friction, physics_dt):
     """Set gravity and the solver, and make a ground of static boxes, one per segment.
 
-    Parameters
-    ----------
-    kw : dict
-        ``{"physicsClientId": id}`` of the body's client.
-    terrain : Terrain
-        The segments (:mod:`mlmp_brian.terrain`).
-    friction : float
-        Coulomb friction coefficient of the ground (as the plane's).
-    physics_dt : float
-        Physics step (s).
-
-    Returns
-    -------
-    ground_id : int
-        One static body whose compound shape holds every box, so contacts
-        with "the ground" are contacts with this body.
-    ground_normal : ndarray, shape (3,)
-        The first segment's upward unit normal (where the robot starts).
+    As :func:`build_ground`, with ``terrain`` (a :class:`~mlmp_brian.terrain.Terrain`)
+    instead of a slope.  The ground is one static body whose compound shape holds
+    every box, so contacts with "the ground" are contacts with this body; the
+    returned normal is the first segment's (where the robot starts).
     """
     _engine(kw, physics_dt)
     boxes = _segment_boxes(terrain)
