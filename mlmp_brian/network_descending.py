@@ -2,40 +2,49 @@
 
 The descending controller (:mod:`mlmp_brian.loop.descending`) sets some of the
 paper's descending controls (PF ``alpha_MLR``/``theta_MLR`` per joint, RG
-``sigma_s``/``sigma_f``, a tonic current) at every control tick, each from a
-piecewise-linear map of what the robot senses (the estimated ground slope, deg)
-or of what it is asked (the target speed, m/s)::
+``sigma_s``/``sigma_f``, a tonic current) at every control tick, each from
+piecewise-linear maps of what the robot senses (the estimated ground slope,
+deg) and of what it is asked (the target speed, m/s)::
 
     [descending]
-    speed = 0.09                          # m/s, the default target (mlmp walk --speed)
+    speed = 0.08                          # m/s, the default target (mlmp walk --speed)
     [descending.slope_estimate]
     time_constant = 0.3                   # s, low-pass filter of the estimate
     min_load = 20.0                       # N on the soles' force sensors to read a slope
     limit = 20.0                          # deg, the estimate is clipped to +-limit
     [descending.controls.ankle_theta]
     key = "*AnklePitch.PF.theta_MLR"      # what it sets (a schedule key, JOINT may be a glob)
-    by = "slope"                          # "slope" (deg) or "speed" (m/s)
-    at = [-8.0, 0.0, 11.0]                # the map's points, increasing
-    value = [-0.05, 0.0, 0.15]            # the control there; held beyond the ends
+    slope = { at = [-8.0, 0.0, 11.0], value = [0.15, 0.0, -0.3] }   # by the slope (deg)
+    [descending.controls.hip_swing]
+    key = "*HipPitch.PF.alpha_MLR"
+    slope = { at = [0.0, 11.0], value = [1.0, 0.6] }
+    speed = { at = [0.05, 0.08, 0.11], factor = [0.7, 1.0, 1.2] }  # times this, by the speed
 
-Every value is a ``--set`` key too: ``descending.speed``,
-``descending.slope_estimate.time_constant``, ``descending.controls.NAME.value.I``
-(point ``I`` of the map, from 0) and ``descending.controls.NAME.at.I``; this is
-how ``mlmp tune`` searches the controller's gains.
+A control has a ``slope`` map, a ``speed`` map or both.  ``slope.value`` (or
+``speed.value`` for a control without a slope map) is the control's value;
+with both, ``speed.factor`` multiplies the slope map's value.  Between points
+the maps are linear (:func:`numpy.interp`), beyond the ends they hold.
+
+Every number is a ``--set`` key too: ``descending.speed``,
+``descending.slope_estimate.time_constant`` (and the other two),
+``descending.controls.NAME.slope.value.I`` (point ``I`` of a map, from 0),
+``...slope.at.I``, ``...speed.factor.I``, ``...speed.value.I``, ``...speed.at.I``;
+this is how ``mlmp tune`` searches the controller's gains.
 """
 import fnmatch
 
 import numpy as np
 
 from mlmp_brian.errors import InputError
-from mlmp_brian.validate import (check_keys, choice, get_flag, get_number, number, parse_number,
-                                 table)
+from mlmp_brian.validate import (check_keys, get_flag, get_number, number, parse_number,
+                                 require, table)
 
 _KEYS = {"enabled", "speed", "slope_estimate", "controls"}
 _ESTIMATE = {"time_constant": 0.3, "min_load": 20.0, "limit": 20.0}
-_CONTROL_KEYS = {"key", "by", "at", "value"}
+_CONTROL_KEYS = {"key", "slope", "speed"}
 #: what a control's map reads: its unit
 BY = {"slope": "deg", "speed": "m/s"}
+_MAP_KEYS = ("at", "value", "factor")
 #: populations whose dimensionless parameters a descending control may set
 _POPS = ("RG", "PF", "MN")
 
@@ -48,8 +57,8 @@ def read_descending(raw, spec, src):
     dict or None
         None without the table; else ``enabled`` (bool), ``speed`` (m/s or None),
         ``estimate`` (``time_constant`` s, ``min_load`` N, ``limit`` deg) and
-        ``controls`` (name -> ``{"key", "by", "at", "value"}``, the points as
-        float arrays).
+        ``controls`` (name -> ``{"key", "slope", "speed"}``; each map None or
+        ``{"at", "value"}`` / ``{"at", "factor"}``, the points as float arrays).
     """
     if raw is None:
         return None
@@ -69,7 +78,7 @@ def read_descending(raw, spec, src):
     for name, c in table(raw.get("controls", {}), src, "descending.controls").items():
         controls[name] = _control(c, spec, src, f"descending.controls.{name}")
     _check_overlap(controls, spec, src)
-    if speed is None and any(c["by"] == "speed" for c in controls.values()):
+    if speed is None and any(c["speed"] for c in controls.values()):
         raise InputError("a control maps the speed, so a default speed (m/s) is needed",
                          src, "descending.speed")
     return {"enabled": enabled, "speed": speed, "estimate": estimate, "controls": controls}
@@ -77,21 +86,29 @@ def read_descending(raw, spec, src):
 
 def _control(c, spec, src, where):
     check_keys(table(c, src, where), _CONTROL_KEYS, src, where)
-    for k in ("key", "by", "at", "value"):
-        if k not in c:
-            raise InputError(f"missing {k!r}", src, f"{where}.{k}")
-    key = c["key"]
-    if not isinstance(key, str):
+    if not isinstance(c.get("key"), str):
         raise InputError("expected a key such as '*AnklePitch.PF.theta_MLR'", src, f"{where}.key")
-    control_cells(spec, key, src, f"{where}.key")
-    by = choice(c["by"], tuple(BY), src, f"{where}.by")
-    at, value = (_points(c[k], src, f"{where}.{k}") for k in ("at", "value"))
-    if len(at) != len(value):
-        raise InputError(f"{len(at)} points in 'at' but {len(value)} values", src,
-                         f"{where}.value")
-    if np.any(np.diff(at) <= 0):
+    control_cells(spec, c["key"], src, f"{where}.key")
+    if "slope" not in c and "speed" not in c:
+        raise InputError("expected a slope map, a speed map or both", src, where)
+    slope = _map(c["slope"], ("value",), src, f"{where}.slope") if "slope" in c else None
+    speed = None
+    if "speed" in c:
+        speed = _map(c["speed"], ("factor",) if slope else ("value",), src, f"{where}.speed")
+    return {"key": c["key"], "slope": slope, "speed": speed}
+
+
+def _map(m, values, src, where):
+    """``{at, value}`` or ``{at, factor}``: a piecewise-linear map's points."""
+    check_keys(table(m, src, where), {"at", *values}, src, where)
+    require(m, ("at", *values), src, where)
+    out = {k: _points(m[k], src, f"{where}.{k}") for k in ("at", *values)}
+    if len(out["at"]) != len(out[values[0]]):
+        raise InputError(f"{len(out['at'])} points in 'at' but {len(out[values[0]])} in "
+                         f"{values[0]!r}", src, f"{where}.{values[0]}")
+    if np.any(np.diff(out["at"]) <= 0):
         raise InputError("expected increasing points", src, f"{where}.at")
-    return {"key": key, "by": by, "at": at, "value": value}
+    return out
 
 
 def _points(v, src, where):
@@ -168,20 +185,30 @@ def descending_override(spec, key, value, source="--set"):
         if v < 0 or (parts[2] == "time_constant" and v == 0):
             raise InputError(f"expected a value > 0, got {v}", source, key)
         d["estimate"][parts[2]] = v
-    elif len(parts) == 5 and parts[1] == "controls" and parts[3] in ("at", "value"):
-        control = d["controls"].get(parts[2])
-        if control is None:
-            raise InputError(f"no descending control {parts[2]!r}; the network has "
-                             f"{', '.join(d['controls']) or 'none'}", source, key)
-        points = control[parts[3]]
-        if not parts[4].isdigit() or int(parts[4]) >= len(points):
-            raise InputError(f"expected a point index 0-{len(points) - 1}", source, key)
-        points[int(parts[4])] = v
-        if np.any(np.diff(control["at"]) <= 0):
-            raise InputError("the map's points must stay increasing", source, key)
+    elif len(parts) == 6 and parts[1] == "controls" and parts[4] in _MAP_KEYS:
+        _set_point(d, parts, v, source, key)
     else:
         raise InputError("expected descending.speed, descending.slope_estimate.KEY or "
-                         "descending.controls.NAME.value.I / .at.I", source, key)
+                         "descending.controls.NAME.slope|speed.at|value|factor.I", source, key)
+
+
+def _set_point(d, parts, v, source, key):
+    """``descending.controls.NAME.MAP.FIELD.I = v``."""
+    _, _, name, which, field, index = parts
+    control = d["controls"].get(name)
+    if control is None:
+        raise InputError(f"no descending control {name!r}; the network has "
+                         f"{', '.join(d['controls']) or 'none'}", source, key)
+    m = control.get(which)
+    if m is None or field not in m:
+        have = [f"{w}.{f}" for w in ("slope", "speed") if control.get(w) for f in control[w]]
+        raise InputError(f"control {name!r} has no {which}.{field}; it has {', '.join(have)}",
+                         source, key)
+    if not index.isdigit() or int(index) >= len(m[field]):
+        raise InputError(f"expected a point index 0-{len(m[field]) - 1}", source, key)
+    m[field][int(index)] = v
+    if np.any(np.diff(m["at"]) <= 0):
+        raise InputError("the map's points must stay increasing", source, key)
 
 
 def descending_value(spec, key):
@@ -191,4 +218,4 @@ def descending_value(spec, key):
         return d["speed"]
     if parts[1] == "slope_estimate":
         return d["estimate"][parts[2]]
-    return float(d["controls"][parts[2]][parts[3]][int(parts[4])])
+    return float(d["controls"][parts[2]][parts[3]][parts[4]][int(parts[5])])

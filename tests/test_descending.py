@@ -11,7 +11,7 @@ import pytest
 
 from mlmp_brian.cli import main
 from mlmp_brian.errors import InputError
-from mlmp_brian.loop.descending import SlopeEstimator
+from mlmp_brian.loop.descending import SlopeEstimator, control_value
 from mlmp_brian.network import load_network
 from mlmp_brian.scenarios import SCENARIOS
 from mlmp_brian.sensors import Sensors
@@ -71,8 +71,8 @@ def _pf_balance(spec, slope):
               "theta_MLR": float(j.parameters["PF"].get("theta_MLR", 0.0))}
     for c in spec.descending["controls"].values():
         pop_param = c["key"].split(".")[-2:]
-        if c["by"] == "slope" and pop_param[0] == "PF" and "Ankle" in c["key"]:
-            values[pop_param[1]] = float(np.interp(slope, c["at"], c["value"]))
+        if pop_param[0] == "PF" and "AnklePitch" in c["key"]:
+            values[pop_param[1]] = control_value(c, slope, spec.descending["speed"])
     out = [1.0 / (1.0 + math.exp(alpha * values["alpha_MLR"] * (-side * values["theta_MLR"])))
            for side in (1, -1)]
     return out[0] - out[1]
@@ -92,12 +92,14 @@ def test_the_one_circuit_is_every_scenarios_default():
 
 def test_set_reaches_the_maps():
     spec = load_network("nao_walking", overrides={
-        "descending.controls.ankle_theta.value.2": "0.4", "descending.speed": "0.1"})
-    assert spec.descending["controls"]["ankle_theta"]["value"][2] == 0.4
+        "descending.controls.ankle_theta.slope.value.2": "0.4", "descending.speed": "0.1"})
+    assert spec.descending["controls"]["ankle_theta"]["slope"]["value"][2] == 0.4
     assert spec.descending["speed"] == 0.1
-    for key, value in (("descending.controls.ankle_theta.value.9", "1"),
-                       ("descending.controls.nope.value.0", "1"),
-                       ("descending.controls.ankle_theta.at.0", "99"),
+    for key, value in (("descending.controls.ankle_theta.slope.value.9", "1"),
+                       ("descending.controls.nope.slope.value.0", "1"),
+                       ("descending.controls.ankle_theta.slope.at.0", "99"),
+                       ("descending.controls.ankle_theta.speed.factor.0", "1"),
+                       ("descending.controls.ankle_theta.value.0", "1"),
                        ("descending.speed", "-1"), ("descending.gain", "1")):
         with pytest.raises(InputError):
             load_network("nao_walking", overrides={key: value})
@@ -111,21 +113,26 @@ def _net(tmp_path, table):
     return p
 
 
+C = "[descending.controls.a]\nkey = '{}'\n"
+ANKLE = C.format("*AnklePitch.PF.theta_MLR")
+
+
 @pytest.mark.parametrize("table, where", [
     ("gain = 2\n", "descending.gain"),
-    ("[descending.controls.a]\nkey = '*AnklePitch.PF.theta_MLR'\nby = 'slope'\n"
-     "at = [0, 0]\nvalue = [0, 1]\n", "descending.controls.a.at"),
-    ("[descending.controls.a]\nkey = '*AnklePitch.PF.theta_MLR'\nby = 'slope'\n"
-     "at = [0, 1]\nvalue = [0]\n", "descending.controls.a.value"),
-    ("[descending.controls.a]\nkey = 'Nose.PF.theta_MLR'\nby = 'slope'\n"
-     "at = [0]\nvalue = [0]\n", "descending.controls.a.key"),
-    ("[descending.controls.a]\nkey = 'RG.tau_m'\nby = 'slope'\nat = [0]\nvalue = [0]\n",
+    (ANKLE + "slope = { at = [0, 0], value = [0, 1] }\n", "descending.controls.a.slope.at"),
+    (ANKLE + "slope = { at = [0, 1], value = [0] }\n", "descending.controls.a.slope.value"),
+    (ANKLE + "slope = { at = [0], value = [true] }\n", "descending.controls.a.slope.value"),
+    (ANKLE + "slope = { at = [0], value = [0], gain = 1 }\n", "descending.controls.a.slope.gain"),
+    (ANKLE + "slope = { at = [0], value = [0] }\nspeed = { at = [0], value = [0] }\n",
+     "descending.controls.a.speed"),
+    (ANKLE, "descending.controls.a"),
+    (ANKLE + "by = 'slope'\nslope = { at = [0], value = [0] }\n", "descending.controls.a.by"),
+    (C.format("Nose.PF.theta_MLR") + "slope = { at = [0], value = [0] }\n",
      "descending.controls.a.key"),
-    ("[descending.controls.a]\nkey = 'RG.sigma_s'\nby = 'wind'\nat = [0]\nvalue = [0]\n",
-     "descending.controls.a.by"),
-    ("[descending.controls.a]\nkey = '*AnklePitch.PF.theta_MLR'\nby = 'slope'\nat = [0]\n"
-     "value = [0]\n[descending.controls.b]\nkey = 'LAnklePitch.PF.theta_MLR'\nby = 'speed'\n"
-     "at = [0]\nvalue = [0]\n", "descending.controls.b.key"),
+    (C.format("RG.tau_m") + "slope = { at = [0], value = [0] }\n", "descending.controls.a.key"),
+    (ANKLE + "slope = { at = [0], value = [0] }\n[descending.controls.b]\n"
+     "key = 'LAnklePitch.PF.theta_MLR'\nspeed = { at = [0], value = [0] }\n",
+     "descending.controls.b.key"),
     ("[descending.slope_estimate]\ntime_constant = 0\n",
      "descending.slope_estimate.time_constant"),
 ])

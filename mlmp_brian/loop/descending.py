@@ -13,9 +13,10 @@ it is asked, never from the simulator's ground truth:
   (the stance sole counts, the swinging one not), and the estimate is
   low-pass filtered over a few steps.
 - :class:`DescendingController`: each control of the network file's
-  ``[descending.controls]`` maps the estimated slope (deg) or the target speed
-  (m/s) to a value (piecewise linear, :func:`numpy.interp`, held beyond its
-  points) and writes it into the network's parameter arrays.
+  ``[descending.controls]`` maps the estimated slope (deg) and the target
+  speed (m/s) to a value (piecewise linear, :func:`numpy.interp`, held beyond
+  its points; see :func:`control_value`) and writes it into the network's
+  parameter arrays.
 
 The file's table: :mod:`mlmp_brian.network_descending`.
 """
@@ -28,6 +29,20 @@ from mlmp_brian.network_descending import control_cells
 #: the pitch joints of each leg, hip to ankle (their axes are parallel on NAO)
 LEG_PITCH = (("LHipPitch", "LKneePitch", "LAnklePitch"),
              ("RHipPitch", "RKneePitch", "RAnklePitch"))
+
+
+def control_value(control, slope, speed):
+    """One control's value at an estimated ``slope`` (deg) and target ``speed`` (m/s).
+
+    The slope map's value, times the speed map's factor if it has both maps;
+    a control with only a speed map takes the speed map's value."""
+    s, v = control["slope"], control["speed"]
+    if s is None:
+        return float(np.interp(speed, v["at"], v["value"]))
+    value = float(np.interp(slope, s["at"], s["value"]))
+    if v is not None:
+        value *= float(np.interp(speed, v["at"], v["factor"]))
+    return value
 
 
 class SlopeEstimator:
@@ -133,8 +148,7 @@ class DescendingController:
         the ramped ``alpha_MLR`` cells towards the values written here."""
         slope = self.estimator.step(sensors)
         for k, (c, writes) in enumerate(zip(self.controls, self._writes)):
-            x = slope if c["by"] == "slope" else self.speed
-            v = float(np.interp(x, c["at"], c["value"]))
+            v = control_value(c, slope, self.speed)
             self.values[k] = v
             for arr, idx, is_alpha in writes:
                 arr[idx] = v
@@ -171,6 +185,6 @@ def descending_summary(loop, rec):
     values = np.asarray(rec["descending_controls"], dtype=float)
     return {"target_speed_mps": ctl.speed,
             "mean_estimated_slope_deg": float(np.mean(rec["descending_slope_deg"])),
-            "controls": {n: {"key": c["key"], "by": c["by"], "mean": float(values[:, k].mean()),
+            "controls": {n: {"key": c["key"], "mean": float(values[:, k].mean()),
                              "min": float(values[:, k].min()), "max": float(values[:, k].max())}
                          for k, (n, c) in enumerate(zip(ctl.names, ctl.controls))}}
