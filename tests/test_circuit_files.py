@@ -1,6 +1,8 @@
 """The network-file format: every shipped circuit, loaded with the mirror rule, derived
-ranges and named couplings, is exactly the merged circuit it was at e5e3ad9 (before
-the files were written once per pair); the rules themselves; bad input names file and key."""
+ranges and named couplings, is the merged circuit it was at e5e3ad9 (before the files
+were written once per pair): Fig. 7 as drawn (nao_walking_paper) exactly, the walking
+circuit (nao_walking) the push circuit of then except the keys issue 20 changed; the
+rules themselves; bad input names file and key."""
 import json
 from pathlib import Path
 
@@ -14,6 +16,31 @@ from mlmp_brian.resources import networks_dir
 REFERENCE = json.loads((Path(__file__).parent / "data" / "merged_circuits_e5e3ad9.json")
                        .read_text())
 SHIPPED = sorted(p.stem for p in networks_dir().glob("*.toml"))
+#: each shipped circuit and the e5e3ad9 circuit it is: Fig. 7 as drawn was called
+#: nao_walking then; the walking circuit began as the push circuit written out
+REFERENCE_OF = {"nao_walking_paper": "nao_walking", "nao_walking": "nao_walking_push",
+                "one_joint": "one_joint"}
+#: the walking circuits issue 20 retired (docs/lab-notes/2026-12-17-retired-circuits/)
+RETIRED = ["nao_walking_long_steps", "nao_walking_push", "nao_walking_quarter",
+           "nao_walking_stride", "nao_walking_uphill"]
+#: the keys of the merged form (as ``form`` writes it; a joint's as
+#: ``joints.NAME.KEY...``) where nao_walking may differ from the e5e3ad9 push circuit,
+#: and why.  Issue 20 changes the circuit: a key its values change goes here.  Not
+#: listed, because the merged forms agree: the file ``extends`` nao_walking_paper (the
+#: push circuit extended nao_walking_long_steps, which disabled the recovery program,
+#: and re-enabled it; nao_walking leaves ``enabled`` to its default, true, which
+#: test_the_walking_circuit_is_the_push_circuit_written_out checks).
+CHANGED_FOR_ISSUE_20 = {
+    "name": "the network's name (nao_walking_push then)",
+    "description": "a new description (the e5e3ad9 form has none)",
+    "descending": "the [descending] table: the descending controller (new)",
+    "startup.cells": "the ankle pitch out of the start-up ramp ([startup] joints, 479fd1d)",
+}
+#: the same for nao_walking_paper against the e5e3ad9 nao_walking (renamed, no other change)
+CHANGED_FOR_THE_RENAME = {
+    "name": "nao_walking then",
+    "description": "a new description (the e5e3ad9 form has none)",
+}
 
 
 def plain(x):
@@ -49,6 +76,16 @@ def canonical(spec):
     return json.loads(json.dumps(out))
 
 
+def form(spec):
+    """``canonical`` with what the e5e3ad9 form did not have: the description and the
+    descending controller (where the file has one)."""
+    out = canonical(spec)
+    out["description"] = spec.description
+    if spec.descending is not None:
+        out["descending"] = json.loads(json.dumps(plain(spec.descending)))
+    return out
+
+
 def reference(name):
     """The reference circuit; its joints' ``extra`` (keys given in the file) as the
     attributes they default to now."""
@@ -60,20 +97,75 @@ def reference(name):
     return ref
 
 
-def test_every_reference_circuit_ships():
-    assert sorted(REFERENCE) == SHIPPED
+def without(merged, keys):
+    """``merged`` (a ``form`` or a ``reference``) with its joints by name and the dotted
+    ``keys`` taken out wherever present."""
+    out = json.loads(json.dumps(merged))
+    out["joints"] = {j["name"]: j for j in out["joints"]}
+    for key in keys:
+        *path, last = key.split(".")
+        node = out
+        for part in path:
+            node = node.get(part, {}) if isinstance(node, dict) else {}
+        if isinstance(node, dict):
+            node.pop(last, None)
+    return out
 
 
-@pytest.mark.parametrize("name", SHIPPED)
-def test_shipped_circuit_is_the_merged_circuit_of_e5e3ad9(name):
-    got, ref = canonical(load_network(name)), reference(name)
+def assert_same_except(got, ref, keys):
+    """The two merged forms equal but for ``keys``: every other key, joint by joint, and
+    the joints' order; floats equal, not close."""
+    assert [j["name"] for j in got["joints"]] == [j["name"] for j in ref["joints"]]
+    got, ref = without(got, keys), without(ref, keys)
     assert set(got) == set(ref)
     for key in ref:
         if key != "joints":
             assert got[key] == ref[key], key
-    assert [j["name"] for j in got["joints"]] == [j["name"] for j in ref["joints"]]
-    for a, b in zip(got["joints"], ref["joints"]):
-        assert a == b, a["name"]                       # floats equal, not close
+    for name in ref["joints"]:
+        assert got["joints"][name] == ref["joints"][name], name
+
+
+def test_the_shipped_circuits_are_the_paper_the_walking_circuit_and_one_joint():
+    assert sorted(REFERENCE_OF) == SHIPPED
+    assert sorted(set(REFERENCE) - {"nao_walking", "one_joint"}) == RETIRED
+    kept = Path(__file__).parent.parent / "docs" / "lab-notes" / "2026-12-17-retired-circuits"
+    if kept.exists():                        # docs/ is not in every installation
+        assert sorted(p.stem for p in (kept / "networks").glob("*.toml")) == RETIRED
+
+
+def test_one_joint_is_the_merged_circuit_of_e5e3ad9():
+    got, ref = canonical(load_network("one_joint")), reference("one_joint")
+    assert_same_except(got, ref, ())
+
+
+def test_the_paper_circuit_is_the_e5e3ad9_nao_walking_renamed():
+    got = form(load_network("nao_walking_paper"))
+    assert "descending" not in got
+    assert got["name"] == "nao_walking_paper" and REFERENCE["nao_walking"]["name"] == "nao_walking"
+    assert_same_except(got, reference("nao_walking"), CHANGED_FOR_THE_RENAME)
+
+
+def test_the_walking_circuit_is_the_push_circuit_written_out():
+    spec = load_network("nao_walking")
+    got, ref = form(spec), reference("nao_walking_push")
+    assert_same_except(got, ref, CHANGED_FOR_ISSUE_20)
+    assert got["programs"]["recovery"]["enabled"] is True
+    assert ref["programs"]["recovery"]["enabled"] is True
+    assert "descending" in got
+    text = (networks_dir() / "nao_walking.toml").read_text()
+    assert 'extends = "nao_walking_paper"' in text
+
+
+def test_a_changed_key_is_the_only_one_left_out(tmp_path):
+    """The comparison leaves out exactly the listed keys: one joint's value changed in
+    a child of nao_walking fails it unless that key is listed."""
+    child = write(tmp_path, '[network]\nextends = "nao_walking"\n'
+                            '[joints.AnklePitch.left.parameters]\nPF = { alpha = 1.0 }\n')
+    got, ref = form(load_network(child)), reference("nao_walking_push")
+    with pytest.raises(AssertionError, match="LAnklePitch"):
+        assert_same_except(got, ref, CHANGED_FOR_ISSUE_20)
+    assert_same_except(got, ref, {**CHANGED_FOR_ISSUE_20,
+                                  "joints.LAnklePitch.parameters.PF.alpha": "here"})
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -84,23 +176,24 @@ def test_couplings_onto_one_cell_keep_their_order(name):
     for sj, sr, tj, tr, w, via in load_network(name).couplings:
         onto.setdefault((tj, tr), []).append(via)
     two = {k: v for k, v in onto.items() if len(v) > 1}
-    if name in ("nao_walking", "one_joint"):
+    if name in ("nao_walking_paper", "one_joint"):
         assert two == {}
         return
     knee = ["fast", "slow"]
     roll = ["slow", "fast"]
     expected = {(f"{s}KneePitch", "RG-E"): knee for s in "LR"}
-    if name in ("nao_walking_long_steps", "nao_walking_push"):
-        expected.update({(f"{s}{j}", "RG-E"): roll for s in "LR" for j in ("HipRoll",
-                                                                          "AnkleRoll")})
+    expected.update({(f"{s}{j}", "RG-E"): roll for s in "LR" for j in ("HipRoll",
+                                                                      "AnkleRoll")})
     assert two == expected
 
 
-def test_only_the_flat_circuit_calls_itself_the_default_of_mlmp_walk():
-    from mlmp_brian.scenarios import Scenario
-    claims = [n for n in SHIPPED if "default of `mlmp walk`" in
+def test_only_the_walking_circuit_says_every_scenario_runs_it():
+    from mlmp_brian.scenarios import SCENARIOS, Scenario
+    claims = [n for n in SHIPPED if "every scenario" in
               (networks_dir() / f"{n}.toml").read_text()]
-    assert claims == [Scenario.__dataclass_fields__["network"].default]
+    default = Scenario.__dataclass_fields__["network"].default
+    assert claims == [default] == ["nao_walking"]
+    assert {s.network for s in SCENARIOS.values()} == {default}
 
 
 # ------------------------------------------------------------- the rules, on small files
@@ -240,9 +333,9 @@ def test_the_old_coupling_list_still_replaces_the_base_couplings(tmp_path):
 
 def test_network_check_resolved_prints_the_expanded_circuit(capsys):
     from mlmp_brian.cli import main
-    assert main(["network", "check", "nao_walking_push", "--resolved"]) == 0
+    assert main(["network", "check", "nao_walking", "--resolved"]) == 0
     data = json.loads(capsys.readouterr().out)
-    spec = load_network("nao_walking_push")
+    spec = load_network("nao_walking")
     assert list(data["joints"]) == spec.joint_names
     assert [tuple(data["joints"][j.name]["range"]) for j in spec.joints] == \
         [j.range for j in spec.joints]
