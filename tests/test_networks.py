@@ -1,10 +1,10 @@
-"""The shipped network files: each validates and builds; the quarter-phase walking
-circuit (nao_walking_quarter.toml) locks its lateral sway about a quarter cycle from
-the hip pitch in the closed loop, and (slow) walks further than nao_walking.toml; the
-experimental nao_walking_stride.toml and nao_walking_long_steps.toml (slow) take longer
-steps than the quarter circuit; the mirrored form of the ankle PF that
-nao_walking_uphill.toml uses is the same function; the push circuit
-(nao_walking_push.toml) averages as the flat one while its rate neurons are silent."""
+"""The shipped network files: each validates and builds; the walking circuit
+(nao_walking.toml) locks its lateral sway about a quarter cycle from the hip pitch in
+the closed loop (as the retired quarter circuit it descends from); the mirrored form
+of the ankle PF (eq. 9 with alpha_MLR = -1, the retired uphill circuit's) is the same
+function; the walking circuit's hip and knee tables average as Tables 1 and 2 while
+its pitch-rate neurons are silent, until the recovery program switches them on (as the
+retired push circuit's)."""
 import json
 
 import pytest
@@ -18,7 +18,7 @@ SHIPPED = sorted(p.stem for p in networks_dir().glob("*.toml"))
 
 
 def test_the_walking_networks_ship():
-    assert {"one_joint", "nao_walking", "nao_walking_quarter"} <= set(SHIPPED)
+    assert {"one_joint", "nao_walking", "nao_walking_paper"} <= set(SHIPPED)
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -28,20 +28,19 @@ def test_shipped_network_checks_and_builds(name, capsys):
 
 
 @pytest.fixture(scope="module")
-def quarter_walk(tmp_path_factory):
-    out = tmp_path_factory.mktemp("quarter") / "run"
-    rc = main(["walk", "--network", "nao_walking_quarter", "--duration", "8",
-               "--out", str(out)])
+def walking_walk(tmp_path_factory):
+    out = tmp_path_factory.mktemp("walking") / "run"
+    rc = main(["walk", "--network", "nao_walking", "--duration", "10", "--out", str(out)])
     return rc, out
 
 
-def test_quarter_network_locks_roll_a_quarter_cycle_from_hip_pitch(quarter_walk):
-    rc, out = quarter_walk
+def test_walking_network_locks_roll_a_quarter_cycle_from_hip_pitch(walking_walk):
+    rc, out = walking_walk
     assert rc == 0
     rec = load(out / "recording.npz")
     names = list(rec["cpg_joint_names"])
     t = rec["t"]
-    late = t > 4.0                                   # after the startup ramp
+    late = t > 5.5                                   # after the 5.49 s startup ramp
     V = rec["RG_V"][late]
     for side in "LR":
         hip = V[:, 2 * names.index(f"{side}HipPitch")]
@@ -54,63 +53,19 @@ def test_quarter_network_locks_roll_a_quarter_cycle_from_hip_pitch(quarter_walk)
     assert abs(lr) > 150
 
 
-def test_quarter_network_steps_forward_in_8s(quarter_walk):
-    rc, out = quarter_walk
+def test_walking_network_steps_forward_in_10s(walking_walk):
+    """Seeds 0-2 measured 13-17 steps and 0.64-0.68 m in these 10 s (`mlmp walk
+    --duration 10 --seed S`, at 479fd1d; the first 5.5 s are the start-up ramp)."""
+    rc, out = walking_walk
     s = json.loads((out / "summary.json").read_text())
     assert s["status"] == "ok" and not s["fell"]
-    assert s["steps"] >= 20                          # about 4 steps per second
-    assert s["distance_m"] > 0.1
-
-
-@pytest.mark.slow
-def test_quarter_network_walks_further_than_the_default_in_60s(tmp_path):
-    dist = {}
-    for net in ("nao_walking", "nao_walking_quarter"):
-        out = tmp_path / net
-        assert main(["walk", "--network", net, "--duration", "60", "--out", str(out)]) == 0
-        s = json.loads((out / "summary.json").read_text())
-        assert not s["fell"], net
-        dist[net] = s["distance_m"]
-    assert dist["nao_walking_quarter"] > 2 * dist["nao_walking"]
-
-
-def _walks_without_falling(tmp_path, networks, duration, seed=0):
-    """The summaries of a flat walk with each network; each must stay up."""
-    out = []
-    for net in networks:
-        folder = tmp_path / net
-        assert main(["walk", "--network", net, "--duration", str(duration),
-                     "--seed", str(seed), "--out", str(folder)]) == 0
-        out.append(json.loads((folder / "summary.json").read_text()))
-        assert not out[-1]["fell"], net
-    return out
-
-
-@pytest.mark.slow
-def test_stride_network_takes_longer_steps_than_the_quarter(tmp_path):
-    """nao_walking_stride (experimental): over 20 s its steps are more than twice as
-    long as nao_walking_quarter's, and it is faster."""
-    q, w = _walks_without_falling(tmp_path, ("nao_walking_quarter", "nao_walking_stride"), 20)
-    assert w["step_length_m"] > 2 * q["step_length_m"]
-    assert w["mean_speed_mps"] > q["mean_speed_mps"]
-
-
-@pytest.mark.slow
-def test_long_steps_network_takes_longer_steps_faster_than_the_quarter(tmp_path):
-    """nao_walking_long_steps (the flat circuit: the quarter circuit at the joint-program
-    `paper` gait's cycle, ankles damped by the pitch rate): over 30 s (seed 1) it stays
-    up, its steps are more than twice as long as nao_walking_quarter's and it is
-    faster."""
-    q, w = _walks_without_falling(tmp_path, ("nao_walking_quarter", "nao_walking_long_steps"),
-                                  30, seed=1)
-    assert w["step_length_m"] > 2 * q["step_length_m"]
-    assert w["mean_speed_mps"] > q["mean_speed_mps"]
-    assert w["cadence_steps_per_s"] < 0.6 * q["cadence_steps_per_s"]   # the slower cell
+    assert s["steps"] >= 10
+    assert s["distance_m"] > 0.3
 
 
 # ------------------------------------------------------------- [body] and --sole-spin
 def _net_with_body(tmp_path, section):
-    text = (networks_dir() / "nao_walking.toml").read_text() + "\n" + section
+    text = (networks_dir() / "nao_walking_paper.toml").read_text() + "\n" + section
     path = tmp_path / "net.toml"
     path.write_text(text)
     return path
@@ -124,8 +79,8 @@ def test_body_table_and_option_reach_the_body_and_the_summary(tmp_path):
                      *args]) == 0
         s = json.loads((out / "summary.json").read_text())
         assert s["sole_spin_m"] == pytest.approx(expected)
-    # a network without [body]: 0; the default walking network declares 2 cm
-    for net, expected in (("nao_walking", 0.0), ("nao_walking_quarter", 0.02)):
+    # a network without [body]: 0; the walking network declares 4 cm
+    for net, expected in (("nao_walking_paper", 0.0), ("nao_walking", 0.04)):
         out = tmp_path / net
         assert main(["walk", "--network", net, "--duration", "0.2", "--out", str(out)]) == 0
         assert json.loads((out / "summary.json").read_text())["sole_spin_m"] == expected
@@ -150,10 +105,10 @@ def test_body_start_network_places_the_robot_in_the_network_posture(tmp_path):
     postures (here a knee bent 0.2 rad more), not the body's default walking posture."""
     import numpy as np
     from mlmp_brian.network import load_network
-    # nao_walking with the left knee's posture 0.2 rad more (a file that extends it)
-    text = ('[network]\nextends = "nao_walking"\n'
+    # nao_walking_paper with the left knee's posture 0.2 rad more (a file that extends it)
+    text = ('[network]\nextends = "nao_walking_paper"\n'
             '[joints.KneePitch.left]\nposture = 0.9\n')
-    assert load_network("nao_walking").joint("LKneePitch").posture == 0.7
+    assert load_network("nao_walking_paper").joint("LKneePitch").posture == 0.7
     knees = {}
     for start in ("default", "network"):
         path = tmp_path / f"{start}.toml"
@@ -176,15 +131,16 @@ def test_bad_sole_spin_option_exit_2(tmp_path, capsys):
 # ------------------------------------------------------------- the mirrored ankle PF
 def test_mirrored_ankle_pf_walks_exactly_like_the_plain_one(tmp_path):
     """Eq. 9 with alpha_MLR = -1 and every weight onto the PF negated is the same
-    function as alpha_MLR = +1 with the weights as drawn (nao_walking_uphill's ankle
-    relies on it): two seconds of the quarter circuit give the same joint targets."""
+    function as alpha_MLR = +1 with the weights as drawn (the retired uphill circuit's
+    ankle relied on it; networks/tables/ankle_pitch_uphill.toml): two seconds of the
+    walking circuit, its descending controller off, give the same joint targets."""
     import re
 
     import numpy as np
 
     from mlmp_brian.network import load_network
 
-    table = (networks_dir() / "tables" / "ankle_pitch_walk.toml").read_text()
+    table = (networks_dir() / "tables" / "ankle_pitch_damped.toml").read_text()
     flipped = []
     for line in table.splitlines():
         if re.match(r"(RG-E|RG-F|GB|GF|FB|FF) =", line):
@@ -193,17 +149,18 @@ def test_mirrored_ankle_pf_walks_exactly_like_the_plain_one(tmp_path):
         flipped.append(line)
     (tmp_path / "tables").mkdir()
     (tmp_path / "tables" / "mirrored.toml").write_text("\n".join(flipped) + "\n")
-    # the quarter circuit with both ankles' PF in the mirrored form
+    # the walking circuit with both ankles' PF in the mirrored form
     (tmp_path / "mirrored.toml").write_text(
-        '[network]\nextends = "nao_walking_quarter"\n[joints.AnklePitch]\n'
+        '[network]\nextends = "nao_walking"\n[joints.AnklePitch]\n'
         'table = "mirrored"\nparameters.PF = { alpha_MLR = -1 }\n')
     mirrored = load_network(tmp_path / "mirrored.toml")
     assert [j.parameters["PF"].get("alpha_MLR") for j in mirrored.joints].count(-1) == 2
     targets = {}
-    for name, network in (("plain", "nao_walking_quarter"),
+    for name, network in (("plain", "nao_walking"),
                           ("mirrored", str(tmp_path / "mirrored.toml"))):
         out = tmp_path / name
-        assert main(["walk", "--network", network, "--duration", "2", "--out", str(out)]) == 0
+        assert main(["walk", "--network", network, "--duration", "2", "--no-descending",
+                     "--out", str(out)]) == 0
         targets[name] = load(out / "recording.npz")["target"]
     same = np.allclose(targets["plain"], targets["mirrored"], rtol=0, atol=1e-9)
     assert same, np.abs(targets["plain"] - targets["mirrored"]).max()
@@ -213,10 +170,10 @@ def test_mirrored_ankle_pf_walks_exactly_like_the_plain_one(tmp_path):
 def test_extends_lays_the_file_over_its_base(tmp_path):
     from mlmp_brian.network import load_network
     (tmp_path / "child.toml").write_text(
-        '[network]\nname = "child"\nextends = "nao_walking_quarter"\n'
+        '[network]\nname = "child"\nextends = "nao_walking"\n'
         '[joints.AnklePitch.left]\nposture = -0.3\n'
         '[joints.AnklePitch.left.sensors]\nGB = { theta = 9.0 }\n')
-    base = load_network("nao_walking_quarter")
+    base = load_network("nao_walking")
     child = load_network(tmp_path / "child.toml")
     assert child.name == "child" and "extends" not in child.raw["network"]
     gb = child.raw["joints"]["LAnklePitch"]["sensors"]["GB"]
@@ -238,14 +195,18 @@ def test_bad_extends_exit_2(tmp_path, capsys, extends, needle):
     assert rc == 2 and needle in err and "network.extends" in err
 
 
-# ------------------------------------------------------------- the push circuit
-def test_push_circuit_tables_average_like_the_flat_ones():
-    """nao_walking_push adds pitch-rate neurons (VF/VB) onto the hip and knee
-    motoneurons of the flat circuit; its tables scale the other weights for eq. 12's
-    average over n+1 sources, so with VF/VB silent each MN sees the flat circuit's input."""
+# ------------------------------------------------------------- the recovery program's rate neurons
+def test_walking_circuit_tables_average_like_tables_1_and_2(tmp_path):
+    """nao_walking adds pitch-rate neurons (VF/VB) onto the hip and knee motoneurons (as
+    the retired push circuit did); its tables scale the other weights for eq. 12's
+    average over n+1 sources, so with VF/VB silent each MN sees what it sees with the
+    paper's Tables 1 and 2 (the same circuit with those tables: a child file)."""
     from mlmp_brian.network import build, load_network
 
-    flat, push = load_network("nao_walking_long_steps"), load_network("nao_walking_push")
+    (tmp_path / "flat.toml").write_text('[network]\nextends = "nao_walking"\n'
+                                        '[joints.HipPitch]\ntable = "table1"\n'
+                                        '[joints.KneePitch]\ntable = "table2"\n')
+    flat, push = load_network(tmp_path / "flat.toml"), load_network("nao_walking")
     cf, cp = build(flat), build(push)
     n_flat, n_push = cf.groups["MN"].n_in[:], cp.groups["MN"].n_in[:]
     for k, (jf, jp) in enumerate(zip(flat.joints, push.joints)):
@@ -253,6 +214,7 @@ def test_push_circuit_tables_average_like_the_flat_ones():
         extra = set(jp.weights) - set(jf.weights)
         if jf.name[1:] in ("HipPitch", "KneePitch"):
             assert extra == {"VF", "VB"}
+            assert n_push[2 * k] == n_flat[2 * k] + 1          # one more source per MN
         else:
             assert extra == set() and jp.weights == jf.weights
         for cell in (0, 1):
@@ -263,11 +225,11 @@ def test_push_circuit_tables_average_like_the_flat_ones():
                         pytest.approx(targets[mn] / n_flat[2 * k + cell], rel=1e-12)
 
 
-def test_push_circuit_rate_neurons_are_silent_until_the_program_switches(tmp_path):
+def test_walking_circuit_rate_neurons_are_silent_until_the_program_switches(tmp_path):
     import numpy as np
 
     out = tmp_path / "run"
-    assert main(["walk", "--network", "nao_walking_push", "--duration", "1.6", "--push",
+    assert main(["walk", "--network", "nao_walking", "--duration", "1.6", "--push",
                  "34:0.1:1.2", "--out", str(out)]) == 0
     switched = json.loads((out / "summary.json").read_text())["program_switched_at_s"]
     # while the push acts (1.2-1.3 s); how soon after its onset depends on the last bits
