@@ -5,7 +5,7 @@ import pytest
 from mlmp_brian.errors import InputError
 from mlmp_brian.network_file import expand_key, load_network
 
-PUSH = "nao_walking_push"
+PUSH = "nao_walking"          # the walking circuit, with the recovery program of Sect. 5.3
 
 
 def test_a_program_value_is_set_on_its_joint_and_on_the_mirrored_view():

@@ -68,7 +68,11 @@ def test_shipped_sweeps_are_valid():
     assert set(push.axes["phase_resetting"]) == {True, False}
     assert set(push.axes["push.direction"]) == {0, 180}
     slope = load_sweep("slope")
-    assert min(slope.axes["slope"]) == -10.0 and max(slope.axes["slope"]) == 15.0
+    assert min(slope.axes["slope"]) == -12.0 and max(slope.axes["slope"]) == 14.0
+    assert slope.axes["descending"] == [False, True]         # the controller off and on
+    # the walk studies run the default circuit (nao_walking): no base network
+    for name in ("slope", "push_robustness", "push_robustness_quick"):
+        assert "network" not in load_sweep(name).base, name
 
 
 def test_expansion_grid_list_random_seeds(tmp_path):
@@ -278,17 +282,18 @@ def test_scheduler_that_does_not_answer_exits_2(tmp_path, capsys):
 def test_walk_sweep_base_network_replaces_the_scenarios():
     from mlmp_brian.tasks import WalkTask
     task = WalkTask()
-    base = {"scenario": "flat", "network": "nao_walking_quarter"}
+    base = {"scenario": "flat", "network": "nao_walking_paper"}
     task.check_params(base, {"LHipPitch.PF.alpha": [0.02]}, "sweep.toml")
     options = task.options(base, {"LHipPitch.PF.alpha": 0.02}, 3)
-    assert options.network == "nao_walking_quarter"
+    assert options.network == "nao_walking_paper"
     assert options.settings == [("LHipPitch.PF.alpha", 0.02)] and options.seed == 3
     assert task.options({"scenario": "flat"}, {}, 3).network is None
 
 
 def test_walk_task_options_are_the_walk_commands(tmp_path):
-    """A swept push, switch and slope become the WalkOptions that ``mlmp walk --push
-    --no-reflex --slope`` gives; an unknown swept scenario names the sweep file."""
+    """A swept push, switch, slope and speed become the WalkOptions that ``mlmp walk
+    --push --no-reflex --slope --no-descending --speed`` gives; an unknown swept
+    scenario names the sweep file."""
     from mlmp_brian.tasks import WalkTask
     task = WalkTask()
     options = task.options({"scenario": "push", "reflex": True, "push": ["5:0.1:2"]},
@@ -297,6 +302,11 @@ def test_walk_task_options_are_the_walk_commands(tmp_path):
     assert options.pushes == ["5:0.1:2", "30.0:0.1:4.0:0.0"]
     assert options.reflex is False and options.phase_resetting is None
     assert options.slope == 2.0 and options.duration is None
+    assert options.descending is None and options.speed is None      # the scenario's
+    # the descending controller's switch and target speed, as --no-descending --speed
+    options = task.options({"scenario": "uphill", "descending": True},
+                           {"descending": False, "speed": 0.05}, 0)
+    assert options.descending is False and options.speed == 0.05
     with pytest.raises(InputError, match="vary.scenario"):
         task.check_params({"scenario": "flat"}, {"scenario": ["moonwalk"]}, "s.toml")
 
@@ -316,7 +326,7 @@ def test_walk_task_stops_at_its_timeout(tmp_path):
 
 def test_walk_sweep_with_a_malformed_base_network_exits_2_before_running(tmp_path, capsys):
     bad = tmp_path / "bad_net.toml"
-    bad.write_text('[network]\nname = "bad"\nextends = "nao_walking_quarter"\nwobble = 1\n')
+    bad.write_text('[network]\nname = "bad"\nextends = "nao_walking"\nwobble = 1\n')
     p = _write(tmp_path, "[sweep]\ntask = 'walk'\nmetrics = ['distance_m']\n[base]\n"
                          f"scenario = 'flat'\nnetwork = '{bad}'\n")
     status = cli.main(["sweep", str(p), "--out", str(tmp_path / "o")])
