@@ -26,7 +26,7 @@ from mlmp_brian.tune.objective import (INFEASIBLE, PUSH_METRICS, WALK_METRICS, f
 
 GOOD = """
 [tune]
-network = "nao_walking_quarter"
+network = "nao_walking_paper"
 sampler = "cmaes"
 trials = 4
 population = 2
@@ -68,7 +68,12 @@ BAD = {   # what is changed -> (replace this, by that, the key the error names)
     "empty battery": ('[[walks]]\nscenario = "flat"\nduration = 1.0\nseeds = [0]', '',
                       "walks"),
     "nsga2 without objectives": ('sampler = "cmaes"', 'sampler = "nsga2"', "tune.sampler"),
-    "unknown walk option": ('duration = 1.0', 'duration = 1.0\nspeed = 2', "walks[0].speed"),
+    # slope_modulation: gone with issue 20 (the descending controller: descending, speed)
+    "unknown walk option": ('duration = 1.0', 'duration = 1.0\nslope_modulation = true',
+                            "walks[0].slope_modulation"),
+    "speed not positive": ('duration = 1.0', 'duration = 1.0\nspeed = -0.05', "walks[0].speed"),
+    "descending not a flag": ('duration = 1.0', 'duration = 1.0\ndescending = 1',
+                              "walks[0].descending"),
     "bad push": ('seeds = [0]', 'seeds = [0]\npush = ["x"]', "walks[0].push[0]"),
 }
 
@@ -90,21 +95,37 @@ def test_bad_tune_file_is_one_line_exit_2_before_anything(tmp_path, capsys, case
 
 def test_good_file_checks_and_expands_pairs_and_globs(tmp_path, capsys):
     path = _write(tmp_path, GOOD.replace('"RG.tau_m"', '"*AnklePitch.PF.alpha"')
-                  .replace("low = 0.05, high = 0.1", "low = 0.6, high = 2.0"))
+                  .replace("low = 0.05, high = 0.1", "low = 6.0, high = 20.0"))
     assert cli.main(["tune", str(path), "--out", str(tmp_path / "o"), "--check"]) == 0
     line = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert line["parameters"] == {"HipPitch.PF.alpha": ["LHipPitch.PF.alpha",
                                                         "RHipPitch.PF.alpha"],
                                   "*AnklePitch.PF.alpha": ["LAnklePitch.PF.alpha",
                                                            "RAnklePitch.PF.alpha"]}
-    # x0: the base circuit's value (docs/circuits: quarter hip pitch alpha 0.015762)
-    assert line["x0"]["HipPitch.PF.alpha"] == pytest.approx(0.015762)
+    # x0: the base circuit's values (networks/nao_walking_paper.toml: hip pitch PF alpha
+    # 0.02, ankle pitch 12.0)
+    assert line["x0"]["HipPitch.PF.alpha"] == pytest.approx(0.02)
+    assert line["x0"]["*AnklePitch.PF.alpha"] == pytest.approx(12.0)
     assert line["x0_from"] == {"HipPitch.PF.alpha": "base", "*AnklePitch.PF.alpha": "base"}
     assert not (tmp_path / "o").exists()
 
 
+def test_a_walk_sets_the_descending_controller_and_the_target_speed(tmp_path):
+    """[[walks]] keys descending and speed are mlmp walk's --no-descending and --speed:
+    they reach the walk's options, the scenario's default where a walk leaves them."""
+    from mlmp_brian.tasks import WalkTask
+    text = GOOD.replace("seeds = [0]\n", "seeds = [0]\n[[walks]]\nname = 'slow-off'\n"
+                        "scenario = 'uphill'\nduration = 1.0\ndescending = false\n"
+                        "speed = 0.05\n")
+    tune = load_tune(_write(tmp_path, text))
+    check_tune(tune)
+    flat, off = (WalkTask().options(w.base, {}, 0) for w in tune.walks)
+    assert (flat.descending, flat.speed) == (None, None)
+    assert (off.descending, off.speed, off.scenario) == (False, 0.05, "uphill")
+
+
 def test_pair_base_name_is_the_mirror_rules_two_joints():
-    spec = load_network("nao_walking_quarter")
+    spec = load_network("nao_walking")
     assert set_keys(spec, "HipPitch.PF.alpha") == ["LHipPitch.PF.alpha", "RHipPitch.PF.alpha"]
     assert set_keys(spec, "LHipPitch.PF.alpha") == ["LHipPitch.PF.alpha"]
     assert set_keys(spec, "RG.tau_m") == ["RG.tau_m"]
@@ -197,7 +218,7 @@ def _effective(spec):
     return out
 
 
-@pytest.mark.parametrize("base", ["nao_walking_quarter", "nao_walking_long_steps", "one_joint"])
+@pytest.mark.parametrize("base", ["nao_walking_paper", "nao_walking", "one_joint"])
 def test_best_toml_loads_as_the_base_with_the_overrides(tmp_path, base):
     from mlmp_brian.tune.best_file import write_best
     spec = load_network(base)
@@ -267,7 +288,7 @@ def test_rerun_completes_running_trials_and_writes_everything(tmp_path):
     best = (out / "best.toml").read_text()
     assert "trial 0" in best and "command: mlmp tune t.toml" in best
     assert _effective(load_network(out / "best.toml")) == _effective(load_network(
-        "nao_walking_quarter", overrides={
+        "nao_walking_paper", overrides={
             "LHipPitch.PF.alpha": table.loc[0, "param.HipPitch.PF.alpha"],
             "RHipPitch.PF.alpha": table.loc[0, "param.HipPitch.PF.alpha"],
             "RG.tau_m": table.loc[0, "param.RG.tau_m"]}))
@@ -414,8 +435,27 @@ def test_check_needs_no_out_but_a_run_does(tmp_path, capsys, monkeypatch):
     assert list(tmp_path.iterdir()) == []            # nothing created
 
 
-def test_the_push_tune_file_searches_the_recovery_program():
-    tune = load_tune("nao_walking_push")
+PROGRAM = """
+[tune]
+network = "nao_walking"
+trials = 4
+population = 2
+[parameters]
+"programs.recovery.joints.LHipPitch.PF.alpha_MLR" = { low = 30.0, high = 300.0, log = true }
+"programs.recovery.joints.*AnklePitch.SN.VF.alpha" = { low = 0.8, high = 8.0, log = true }
+[[walks]]
+scenario = "push"
+seeds = [0]
+[score]
+weights = { distance_m = 1.0 }
+"""
+
+
+def test_a_tune_file_searches_the_recovery_program(tmp_path):
+    """The recovery program's values are --set keys a tune file searches (the retired
+    push circuit's tune file searched them: docs/lab-notes/2026-12-17-retired-circuits/);
+    a glob names both ankles."""
+    tune = load_tune(_write(tmp_path, PROGRAM))
     expanded = check_tune(tune)
     keys = {k for e in expanded.values() for v in e.values() for k in v}
     assert "programs.recovery.joints.LHipPitch.PF.alpha_MLR" in keys
