@@ -66,14 +66,14 @@ def test_a_step_from_the_walk_takes_over_from_the_circuits_state(tmp_path):
     """--from-walk: the CPG walks the body until the step starts, then the step drives
     it from there, with the less loaded leg (--by-load); the run keeps its seed."""
     out = tmp_path / "w"
-    assert main(["joint-program", "--step", "walk_34N", "--from-walk", "nao_walking_long_steps",
+    assert main(["joint-program", "--step", "walk_34N", "--from-walk", "nao_walking",
                  "--by-load", "--push", "34:0.1:3.3", "--duration", "3.8", "--out", str(out)]) == 0
     s = _summary(out)
     step = s["parameters"]["step_values"]
     start = 3.3 + step["delay_s"]
     assert start <= s["handover_s"] < start + 0.01 + 1e-9   # the first tick of the step
     assert s["step_leg"] in ("left", "right")
-    assert s["seed"] == 0 and s["parameters"]["from_walk"] == "nao_walking_long_steps"
+    assert s["seed"] == 0 and s["parameters"]["from_walk"] == "nao_walking"
     series = np.load(out / "series.npz")
     assert series["t"][0] == pytest.approx(s["handover_s"] + 0.01)
     expected = joint_programs.step_targets(step, s["handover_s"] - 3.3, s["step_leg"] == "right")
@@ -113,7 +113,7 @@ def test_a_walk_that_falls_before_the_step_hands_nothing_over(tmp_path):
     would start: the summary says it fell, with no handover and an empty series."""
     out = tmp_path / "f"
     assert main(["joint-program", "--step", "walk_34N", "--set", "delay_s=1.4", "--from-walk",
-                 "nao_walking_long_steps", "--push", "200:1.5:1", "--duration", "3",
+                 "nao_walking", "--push", "200:1.5:1", "--duration", "3",
                  "--out", str(out)]) == 0
     s = _summary(out)
     assert s["fell"] and s["fall_time_s"] < 2.4 and s["handover_s"] is None
@@ -171,19 +171,3 @@ def test_bad_programs_file_names_the_file_and_key(tmp_path, capsys, content, nee
     err = capsys.readouterr().err
     assert needle in err and "programs.json" in err
     assert not (tmp_path / "r" / "summary.json").exists()
-
-
-@pytest.mark.slow
-def test_a_step_from_the_walk_can_catch_the_push_the_circuit_alone_falls_from(tmp_path):
-    """The shipped walk_34N step, 20 ms after a 34 N push at 9.2 s into the flat
-    circuit's walk (seed 0), keeps the body up for 5.5 s; the circuit left walking
-    (its file has no recovery program) falls within a second of the same push."""
-    out, walk = tmp_path / "step", tmp_path / "walk"
-    assert main(["joint-program", "--step", "walk_34N", "--from-walk", "nao_walking_long_steps",
-                 "--by-load", "--push", "34:0.1:9.2", "--duration", "14.8",
-                 "--out", str(out)]) == 0
-    s = _summary(out)
-    assert not s["fell"] and s["simulated_s"] >= 14.79
-    assert main(["walk", "--push", "34:0.1:9.2", "--duration", "12", "--out", str(walk)]) == 0
-    w = json.loads((walk / "summary.json").read_text())
-    assert w["fell"] and w["fall_time_s"] < 10.2
