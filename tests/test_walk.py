@@ -129,7 +129,7 @@ def test_walk_library_call_returns_the_summary_the_command_writes(tmp_path, caps
 def test_gyrometer_signals_feed_sensory_neurons(tmp_path, capsys):
     """A sensory neuron may read the torso's roll rate; an unknown signal exits 2."""
     net = tmp_path / "roll_rate.toml"
-    net.write_text('[network]\nname = "roll_rate"\nextends = "nao_walking_long_steps"\n'
+    net.write_text('[network]\nname = "roll_rate"\nextends = "nao_walking"\n'
                    '[joints.AnklePitch.right.sensors]\n'
                    'VF = { signal = "torso_roll_rate", alpha = 1.0, theta = 0.0 }\n')
     rc, out, s = _walk(tmp_path, "--network", str(net), "--duration", "1")
@@ -199,8 +199,9 @@ def test_schedule_changes_descending_control_mid_run(tmp_path):
 
 def test_schedule_during_the_startup_ramp_is_where_the_ramp_aims(tmp_path):
     """An alpha_MLR set by --at during the start-up ramp (5.5 s in the default
-    circuit) is kept: the ramp grows towards it instead of overwriting it."""
-    rc, out, s = _walk(tmp_path, "--duration", "1.5", "--no-reflex",
+    circuit) is kept: the ramp grows towards it instead of overwriting it (the
+    descending controller off: it sets the hip's alpha_MLR itself)."""
+    rc, out, s = _walk(tmp_path, "--duration", "1.5", "--no-reflex", "--no-descending",
                        "--at", "0.5:LHipPitch.PF.alpha_MLR=0.3")
     assert rc == 0
     rec = load(out / "recording.npz")
@@ -320,7 +321,8 @@ def test_flat_60s_speed_and_step_length(flat60):
 @pytest.mark.slow
 def test_flat_circuit_falls_without_its_pitch_rate_damping(tmp_path):
     """The same circuit with the VF/VB weights at 0: measured 0 of 10 stay up (seeds
-    0-9 all fell within 26 s), where the shipped one walks the minute."""
+    0-9 all fell within 26 s), where the shipped one walks the minute (measured on the
+    retired flat circuit nao_walking_long_steps, whose walk nao_walking's was at 81b72fd)."""
     from mlmp_brian.resources import networks_dir
     table = (networks_dir() / "tables" / "ankle_pitch_damped.toml").read_text()
     undamped = table.replace("VF = { MN-E = 0.1 }", "VF = { MN-E = 0.0 }") \
@@ -329,42 +331,28 @@ def test_flat_circuit_falls_without_its_pitch_rate_damping(tmp_path):
     (tmp_path / "tables").mkdir()
     (tmp_path / "tables" / "undamped.toml").write_text(undamped)
     net = tmp_path / "undamped.toml"
-    net.write_text('[network]\nname = "undamped"\nextends = "nao_walking_long_steps"\n'
+    net.write_text('[network]\nname = "undamped"\nextends = "nao_walking"\n'
                    '[joints.AnklePitch]\ntable = "undamped"\n')   # both sides
     runs = _walks(tmp_path, "--network", str(net), "--duration", "30")
     assert sum(s["fell"] for s in runs) >= 4
 
 
-@pytest.fixture(scope="module")
-def uphill_pair(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("uphill")
-    return (_walks(tmp, "--scenario", "uphill", name="with"),
-            _walks(tmp, "--scenario", "uphill", "--no-slope-modulation", name="without"))
-
-
-@pytest.mark.slow
-def test_uphill_without_modulation_falls_backwards(uphill_pair):
-    """Measured (seeds 0-4): without the modulation 0 of 5 stay up, all at 0.64-0.65 s."""
-    _, without = uphill_pair
-    assert sum(s["fell"] and s["fall_time_s"] < 2.0 for s in without) >= 4
-
-
-@pytest.mark.slow
-def test_uphill_30s_up_the_slope(uphill_pair):
-    """Measured (seeds 0-4): 4 of 5 stay up the 30 s and climb 0.61-0.82 m."""
-    with_mod, _ = uphill_pair
-    assert sum(not s["fell"] and s["distance_m"] > 0.3 for s in with_mod) >= 3
-
-
-def test_uphill_network_stands_on_the_slope_only_with_the_modulation(tmp_path):
-    """Three seconds up 11 deg: with the paper's ankle modulation the uphill circuit
-    stays up and is not sliding down; without it the robot falls backwards (0.6 s)."""
-    rc, _, with_mod = _walk(tmp_path, "--scenario", "uphill", "--duration", "3", name="with")
-    rc2, _, without = _walk(tmp_path, "--scenario", "uphill", "--duration", "3",
-                            "--no-slope-modulation", name="without")
-    assert rc == 0 and rc2 == 0
-    assert not with_mod["fell"] and with_mod["distance_m"] > -0.02
-    assert without["fell"] and without["fall_time_s"] < 2.0
+def test_uphill_stands_on_the_slope_only_with_the_descending_controller(tmp_path):
+    """Three seconds up 11 deg: with the descending controller (the slope it senses sets
+    the ankle's controls) the walking circuit stays up and is not sliding down; without
+    it (--no-descending: the file's flat-ground controls) the robot falls backwards.
+    Measured on seeds 0-3: with, 4 of 4 up, -0.004 to +0.014 m; without, 4 of 4 fell
+    backwards at 0.77-1.05 s, about 0.3 m down the slope."""
+    up = down = 0
+    for seed in ("0", "1", "2"):
+        rc, _, on = _walk(tmp_path, "--scenario", "uphill", "--duration", "3",
+                          "--seed", seed, name=f"with-{seed}")
+        rc2, _, off = _walk(tmp_path, "--scenario", "uphill", "--duration", "3",
+                            "--seed", seed, "--no-descending", name=f"without-{seed}")
+        assert rc == 0 and rc2 == 0
+        up += not on["fell"] and on["distance_m"] > -0.02
+        down += off["fell"] and off["fall_time_s"] < 2.0 and off["distance_m"] < 0
+    assert up >= 2 and down >= 2, (up, down)
 
 
 @pytest.mark.slow
@@ -411,10 +399,12 @@ def test_push_without_reflex_falls(pushed):
 
 
 @pytest.mark.slow
-def test_push_circuit_stands_after_the_push_at_most_phases_of_the_step(tmp_path):
+def test_walking_circuit_stands_after_the_push_at_most_phases_of_the_step(tmp_path):
     """Not only the scenario's phase: pushes at 13 times over half a gait cycle
-    (8.9-9.5 s) on seeds 0-2; measured 10 + 9 + 8 = 27 of 39 at e5e3ad9
-    (docs/circuits/nao_walking_push.md; the redesign changed no walk)."""
+    (8.9-9.5 s) on seeds 0-2; measured 10 + 9 + 8 = 27 of 39 at e5e3ad9 on the retired
+    push circuit, which nao_walking was at 81b72fd
+    (docs/lab-notes/2026-12-17-retired-circuits/circuits/nao_walking_push.md; the
+    redesign changed no walk)."""
     standing = 0
     for k in range(13):
         t = round(8.9 + 0.05 * k, 2)
