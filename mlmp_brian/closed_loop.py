@@ -229,7 +229,7 @@ class ClosedLoop:
                 "control_dt": np.array(self.config.control_dt)}
         if self.descending is not None:
             meta["descending_control_names"] = np.array(self.descending.names)
-            meta["descending_control_keys"] = np.array([c["key"]
+            meta["descending_control_keys"] = np.array([",".join(c["keys"])
                                                         for c in self.descending.controls])
         return Recorder(self.config.duration, self.config.control_dt,
                         len(self.body.joint_names), len(self.target_names), self.recorded, meta)

@@ -13,7 +13,8 @@ deg) and of what it is asked (the target speed, m/s)::
     min_load = 20.0                       # N on the soles' force sensors to read a slope
     limit = 20.0                          # deg, the estimate is clipped to +-limit
     [descending.controls.ankle_theta]
-    key = "*AnklePitch.PF.theta_MLR"      # what it sets (a schedule key, JOINT may be a glob)
+    key = "*AnklePitch.PF.theta_MLR"      # what it sets: a schedule key (JOINT may be a
+                                          # glob) or a list of them
     slope = { at = [-8.0, 0.0, 11.0], value = [0.15, 0.0, -0.3] }   # by the slope (deg)
     [descending.controls.hip_swing]
     key = "*HipPitch.PF.alpha_MLR"
@@ -57,7 +58,8 @@ def read_descending(raw, spec, src):
     dict or None
         None without the table; else ``enabled`` (bool), ``speed`` (m/s or None),
         ``estimate`` (``time_constant`` s, ``min_load`` N, ``limit`` deg) and
-        ``controls`` (name -> ``{"key", "slope", "speed"}``; each map None or
+        ``controls`` (name -> ``{"keys", "slope", "speed"}``: the keys it sets, and
+        each map None or
         ``{"at", "value"}`` / ``{"at", "factor"}``, the points as float arrays).
     """
     if raw is None:
@@ -86,16 +88,19 @@ def read_descending(raw, spec, src):
 
 def _control(c, spec, src, where):
     check_keys(table(c, src, where), _CONTROL_KEYS, src, where)
-    if not isinstance(c.get("key"), str):
-        raise InputError("expected a key such as '*AnklePitch.PF.theta_MLR'", src, f"{where}.key")
-    control_cells(spec, c["key"], src, f"{where}.key")
+    keys = [c["key"]] if isinstance(c.get("key"), str) else c.get("key")
+    if not (isinstance(keys, list) and keys and all(isinstance(k, str) for k in keys)):
+        raise InputError("expected a key such as '*AnklePitch.PF.theta_MLR', or a list of keys",
+                         src, f"{where}.key")
+    for k in keys:
+        control_cells(spec, k, src, f"{where}.key")
     if "slope" not in c and "speed" not in c:
         raise InputError("expected a slope map, a speed map or both", src, where)
     slope = _map(c["slope"], ("value",), src, f"{where}.slope") if "slope" in c else None
     speed = None
     if "speed" in c:
         speed = _map(c["speed"], ("factor",) if slope else ("value",), src, f"{where}.speed")
-    return {"key": c["key"], "slope": slope, "speed": speed}
+    return {"keys": keys, "slope": slope, "speed": speed}
 
 
 def _map(m, values, src, where):
@@ -143,15 +148,21 @@ def control_cells(spec, key, src, where):
     return [(pop, j, name) for j in joints]
 
 
+def cells_of(spec, control, src, where):
+    """Every cell a parsed control sets (:func:`control_cells` of each of its keys)."""
+    return [cell for k in control["keys"] for cell in control_cells(spec, k, src, where)]
+
+
 def _check_overlap(controls, spec, src):
     """Two controls may not set the same cell (which would win is not obvious)."""
     owner = {}
     for cname, c in controls.items():
-        for pop, j, name in control_cells(spec, c["key"], src, f"descending.controls.{cname}"):
+        for pop, j, name in cells_of(spec, c, src, f"descending.controls.{cname}"):
             idx = range(len(spec.joints)) if j is None else [j]
             for k in idx:
                 if (pop, k, name) in owner:
-                    raise InputError(f"{c['key']} sets {spec.joint_names[k]}.{pop}.{name}, "
+                    raise InputError(f"{', '.join(c['keys'])} sets "
+                                     f"{spec.joint_names[k]}.{pop}.{name}, "
                                      f"which control {owner[(pop, k, name)]!r} sets too", src,
                                      f"descending.controls.{cname}.key")
                 owner[(pop, k, name)] = cname
@@ -164,7 +175,7 @@ def controlled_keys(spec):
         return set()
     out = set()
     for c in d["controls"].values():
-        for pop, j, name in control_cells(spec, c["key"], spec.path, "descending"):
+        for pop, j, name in cells_of(spec, c, spec.path, "descending"):
             idx = range(len(spec.joints)) if j is None else [j]
             out.update((spec.joint_names[k], pop, name) for k in idx)
     return out

@@ -70,8 +70,8 @@ def _pf_balance(spec, slope):
     values = {"alpha_MLR": float(j.parameters["PF"].get("alpha_MLR", 1.0)),
               "theta_MLR": float(j.parameters["PF"].get("theta_MLR", 0.0))}
     for c in spec.descending["controls"].values():
-        pop_param = c["key"].split(".")[-2:]
-        if pop_param[0] == "PF" and "AnklePitch" in c["key"]:
+        pop_param = c["keys"][0].split(".")[-2:]
+        if pop_param[0] == "PF" and "AnklePitch" in c["keys"][0]:
             values[pop_param[1]] = control_value(c, slope, spec.descending["speed"])
     out = [1.0 / (1.0 + math.exp(alpha * values["alpha_MLR"] * (-side * values["theta_MLR"])))
            for side in (1, -1)]
@@ -130,6 +130,8 @@ ANKLE = C.format("*AnklePitch.PF.theta_MLR")
     (C.format("Nose.PF.theta_MLR") + "slope = { at = [0], value = [0] }\n",
      "descending.controls.a.key"),
     (C.format("RG.tau_m") + "slope = { at = [0], value = [0] }\n", "descending.controls.a.key"),
+    ("[descending.controls.a]\nkey = []\nslope = { at = [0], value = [0] }\n",
+     "descending.controls.a.key"),
     (ANKLE + "slope = { at = [0], value = [0] }\n[descending.controls.b]\n"
      "key = 'LAnklePitch.PF.theta_MLR'\nspeed = { at = [0], value = [0] }\n",
      "descending.controls.b.key"),
@@ -185,3 +187,15 @@ def test_without_the_controller_nothing_is_set(tmp_path):
     summary = json.loads((out / "summary.json").read_text())
     assert summary["descending"] is None
     assert "descending_slope_deg" not in np.load(out / "recording.npz").files
+
+
+def test_a_control_may_set_a_list_of_keys(tmp_path):
+    from mlmp_brian.network_descending import cells_of
+    p = _net(tmp_path, "[descending.controls.rhythm]\n"
+                       "key = ['*HipPitch.RG.sigma_s', '*KneePitch.RG.sigma_s']\n"
+                       "speed = { at = [0.05, 0.11], value = [16.0, 20.0] }\n")
+    spec = load_network(p)
+    c = spec.descending["controls"]["rhythm"]
+    joints = sorted(spec.joint_names[j] for _, j, _ in cells_of(spec, c, p, "k"))
+    assert joints == ["LHipPitch", "LKneePitch", "RHipPitch", "RKneePitch"]
+    assert control_value(c, 0.0, 0.08) == pytest.approx(18.0)

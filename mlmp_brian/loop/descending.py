@@ -24,7 +24,7 @@ import math
 
 import numpy as np
 
-from mlmp_brian.network_descending import control_cells
+from mlmp_brian.network_descending import cells_of
 
 #: the pitch joints of each leg, hip to ankle (their axes are parallel on NAO)
 LEG_PITCH = (("LHipPitch", "LKneePitch", "LAnklePitch"),
@@ -124,13 +124,13 @@ class DescendingController:
         self.names = list(d["controls"])
         self.controls = [d["controls"][n] for n in self.names]
         self.values = np.zeros(len(self.names))      # recorded at every tick
-        self._writes = [self._targets(spec, groups, c["key"]) for c in self.controls]
+        self._writes = [self._targets(spec, groups, c) for c in self.controls]
 
     @staticmethod
-    def _targets(spec, groups, key):
+    def _targets(spec, groups, control):
         """[(array, cell indices, is PF alpha_MLR)] that one control writes."""
         out = []
-        for pop, j, name in control_cells(spec, key, spec.path, "descending"):
+        for pop, j, name in cells_of(spec, control, spec.path, "descending"):
             arr = groups[pop].variables[name].get_value()
             idx = np.arange(len(arr)) if j is None else np.array([2 * j, 2 * j + 1])
             out.append((arr, idx, (pop, name) == ("PF", "alpha_MLR")))
@@ -185,6 +185,6 @@ def descending_summary(loop, rec):
     values = np.asarray(rec["descending_controls"], dtype=float)
     return {"target_speed_mps": ctl.speed,
             "mean_estimated_slope_deg": float(np.mean(rec["descending_slope_deg"])),
-            "controls": {n: {"key": c["key"], "mean": float(values[:, k].mean()),
+            "controls": {n: {"keys": c["keys"], "mean": float(values[:, k].mean()),
                              "min": float(values[:, k].min()), "max": float(values[:, k].max())}
                          for k, (n, c) in enumerate(zip(ctl.names, ctl.controls))}}
