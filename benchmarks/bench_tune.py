@@ -33,7 +33,7 @@ from mlmp_brian.tune import load_tune, run_tune
 TEXT = """
 [tune]
 name = "bench"
-network = "nao_walking_long_steps"
+network = "nao_walking"
 sampler = "cmaes"
 trials = {trials}
 population = {population}

@@ -5,7 +5,7 @@ _EPILOG = """\
 examples:
   mlmp network list
   mlmp network check networks/one_joint.toml
-  mlmp network check nao_walking_push --resolved > push.json
+  mlmp network check nao_walking --resolved > walking.json
   mlmp network draw one_joint --out one_joint.png
 A NAME without a path is a shipped network (see 'mlmp network list').
 """
