@@ -352,7 +352,7 @@ def test_the_examples_of_the_format_reference_load(tmp_path):
         pytest.skip("docs/ not in this installation")
     blocks = re.findall(r"```toml\n# file: (\S+)\n(.*?)```", doc.read_text(), re.S)
     assert [name for name, _ in blocks] == ["legs.toml", "roll.toml", "child.toml",
-                                            "program.toml"]
+                                            "program.toml", "descending.toml"]
     specs = {}
     for name, text in blocks:
         specs[name] = load_network(write(tmp_path, text, name))
@@ -375,3 +375,10 @@ def test_the_examples_of_the_format_reference_load(tmp_path):
     program = specs["program.toml"].programs["recovery"]
     assert program["enabled"] and program["rise"] == 7.5
     assert program["joints"]["RKneePitch"][3] == {"AS": {"theta": -5.0}}
+    descending = specs["descending.toml"].descending
+    assert descending["enabled"] and descending["speed"] == 0.08
+    assert descending["estimate"] == {"time_constant": 0.5, "min_load": 20.0, "limit": 20.0}
+    knee, hip = descending["controls"]["knee_theta"], descending["controls"]["hip_swing"]
+    assert list(knee["slope"]["value"]) == [0.1, 0.0, -0.2] and knee["speed"] is None
+    assert list(hip["speed"]["factor"]) == [0.7, 1.2]            # times the slope map's value
+    assert specs["program.toml"].descending is None
