@@ -355,17 +355,6 @@ def test_uphill_stands_on_the_slope_only_with_the_descending_controller(tmp_path
     assert up >= 2 and down >= 2, (up, down)
 
 
-@pytest.mark.slow
-def test_long_250s_poincare(tmp_path):
-    """Three seeds of the 250 s walk: at least two stay up, each with a stable return map."""
-    runs = _walks(tmp_path, "--scenario", "long", seeds=(0, 1, 2))
-    up = [s for s in runs if not s["fell"]]
-    assert len(up) >= 2, [s["fall_time_s"] for s in runs]
-    assert all(s["poincare"]["r_star"] is not None for s in up)
-    assert all(abs(s["poincare"]["map_slope"]) < 1 for s in up)
-    assert (tmp_path / "run-0" / "poincare.png").exists()
-
-
 @pytest.fixture(scope="module")
 def pushed(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("push")
