@@ -8,6 +8,8 @@ deg) and of what it is asked (the target speed, m/s)::
 
     [descending]
     speed = 0.08                          # m/s, the default target (mlmp walk --speed)
+    start_speed = 0.06                    # m/s, the gait starts at this speed: held through
+    speed_rise = 3.0                      # the start-up ramp, then to the target over 3 s
     [descending.slope_estimate]
     time_constant = 0.3                   # s, low-pass filter of the estimate
     min_load = 20.0                       # N on the soles' force sensors to read a slope
@@ -40,7 +42,7 @@ from mlmp_brian.errors import InputError
 from mlmp_brian.validate import (check_keys, get_flag, get_number, number, parse_number,
                                  require, table)
 
-_KEYS = {"enabled", "speed", "slope_estimate", "controls"}
+_KEYS = {"enabled", "speed", "start_speed", "speed_rise", "slope_estimate", "controls"}
 _ESTIMATE = {"time_constant": 0.3, "min_load": 20.0, "limit": 20.0}
 _CONTROL_KEYS = {"key", "slope", "speed"}
 #: what a control's map reads: its unit
@@ -57,6 +59,7 @@ def read_descending(raw, spec, src):
     -------
     dict or None
         None without the table; else ``enabled`` (bool), ``speed`` (m/s or None),
+        ``start_speed`` (m/s or None: the target from the start), ``speed_rise`` (s),
         ``estimate`` (``time_constant`` s, ``min_load`` N, ``limit`` deg) and
         ``controls`` (name -> ``{"keys", "slope", "speed"}``: the keys it sets, and
         each map None or
@@ -69,6 +72,10 @@ def read_descending(raw, spec, src):
     speed = raw.get("speed")
     if speed is not None:
         speed = get_number(raw, "speed", src, "descending", positive=True, unit="m/s")
+    start = raw.get("start_speed")
+    if start is not None:
+        start = get_number(raw, "start_speed", src, "descending", positive=True, unit="m/s")
+    rise = get_number(raw, "speed_rise", src, "descending", default=0.0, minimum=0, unit="s")
     est = check_keys(table(raw.get("slope_estimate", {}), src, "descending.slope_estimate"),
                      set(_ESTIMATE), src, "descending.slope_estimate")
     estimate = {k: get_number(est, k, src, "descending.slope_estimate", default=d, minimum=0)
@@ -83,7 +90,8 @@ def read_descending(raw, spec, src):
     if speed is None and any(c["speed"] for c in controls.values()):
         raise InputError("a control maps the speed, so a default speed (m/s) is needed",
                          src, "descending.speed")
-    return {"enabled": enabled, "speed": speed, "estimate": estimate, "controls": controls}
+    return {"enabled": enabled, "speed": speed, "start_speed": start, "speed_rise": rise,
+            "estimate": estimate, "controls": controls}
 
 
 def _control(c, spec, src, where):
@@ -188,10 +196,10 @@ def descending_override(spec, key, value, source="--set"):
         raise InputError("the network has no [descending] table", source, key)
     parts = key.split(".")
     v = parse_number(value, source, key)
-    if parts == ["descending", "speed"]:
-        if v <= 0:
-            raise InputError(f"expected a speed > 0 m/s, got {v}", source, key)
-        d["speed"] = v
+    if len(parts) == 2 and parts[1] in ("speed", "start_speed", "speed_rise"):
+        if v < 0 or (v == 0 and parts[1] != "speed_rise"):
+            raise InputError(f"expected a value > 0, got {v}", source, key)
+        d[parts[1]] = v
     elif len(parts) == 3 and parts[1] == "slope_estimate" and parts[2] in _ESTIMATE:
         if v < 0 or (parts[2] == "time_constant" and v == 0):
             raise InputError(f"expected a value > 0, got {v}", source, key)
@@ -199,7 +207,8 @@ def descending_override(spec, key, value, source="--set"):
     elif len(parts) == 6 and parts[1] == "controls" and parts[4] in _MAP_KEYS:
         _set_point(d, parts, v, source, key)
     else:
-        raise InputError("expected descending.speed, descending.slope_estimate.KEY or "
+        raise InputError("expected descending.speed (start_speed, speed_rise), "
+                         "descending.slope_estimate.KEY or "
                          "descending.controls.NAME.slope|speed.at|value|factor.I", source, key)
 
 
@@ -225,8 +234,8 @@ def _set_point(d, parts, v, source, key):
 def descending_value(spec, key):
     """The value (float) of one ``descending.`` key, as :func:`descending_override` sets it."""
     parts, d = key.split("."), spec.descending
-    if parts[1] == "speed":
-        return d["speed"]
+    if parts[1] in ("speed", "start_speed", "speed_rise"):
+        return d[parts[1]]
     if parts[1] == "slope_estimate":
         return d["estimate"][parts[2]]
     return float(d["controls"][parts[2]][parts[3]][parts[4]][int(parts[5])])

@@ -117,6 +117,11 @@ class DescendingController:
     def __init__(self, spec, groups, ramp, leg_index, control_dt, speed=None):
         d = spec.descending
         self.speed = d["speed"] if speed is None else float(speed)
+        # gait initiation at start_speed: held through the start-up ramp, then a linear
+        # rise to the target over speed_rise seconds
+        self.start_speed = self.speed if d["start_speed"] is None else d["start_speed"]
+        self.hold = spec.startup["ramp"] if spec.startup else 0.0
+        self.rise = d["speed_rise"]
         e = d["estimate"]
         self.estimator = SlopeEstimator(leg_index, e["time_constant"], e["min_load"],
                                         e["limit"], control_dt)
@@ -136,6 +141,14 @@ class DescendingController:
             out.append((arr, idx, (pop, name) == ("PF", "alpha_MLR")))
         return out
 
+    def speed_at(self, t):
+        """The speed command (m/s) at time ``t`` (s)."""
+        if t <= self.hold or self.speed == self.start_speed:
+            return self.start_speed
+        if t >= self.hold + self.rise:
+            return self.speed
+        return self.start_speed + (self.speed - self.start_speed) * (t - self.hold) / self.rise
+
     @property
     def slope(self):
         """The current slope estimate (deg)."""
@@ -147,8 +160,9 @@ class DescendingController:
         Called at the start of a tick, before the start-up ramp, which then scales
         the ramped ``alpha_MLR`` cells towards the values written here."""
         slope = self.estimator.step(sensors)
+        speed = self.speed_at(sensors.time)
         for k, (c, writes) in enumerate(zip(self.controls, self._writes)):
-            v = control_value(c, slope, self.speed)
+            v = control_value(c, slope, speed)
             self.values[k] = v
             for arr, idx, is_alpha in writes:
                 arr[idx] = v
