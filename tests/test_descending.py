@@ -199,3 +199,11 @@ def test_a_control_may_set_a_list_of_keys(tmp_path):
     joints = sorted(spec.joint_names[j] for _, j, _ in cells_of(spec, c, p, "k"))
     assert joints == ["LHipPitch", "LKneePitch", "RHipPitch", "RKneePitch"]
     assert control_value(c, 0.0, 0.08) == pytest.approx(18.0)
+
+
+def test_sweep_check_needs_no_out(capsys):
+    assert main(["sweep", "course", "--check"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["runs"] == 20
+    assert main(["sweep", "course"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0]

@@ -22,7 +22,8 @@ def register(sub):
                                    "ones already finished, and write results.parquet and plots.",
                        epilog=_EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("file", metavar="FILE", help="sweep file (TOML) or name of a shipped sweep")
-    p.add_argument("--out", required=True, metavar="DIR", help="output folder")
+    p.add_argument("--out", default=None, metavar="DIR",
+                   help="output folder (required unless --check)")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="worker processes of the local cluster (default: one per core)")
     p.add_argument("--scheduler", default=None, metavar="ADDRESS",
@@ -50,6 +51,9 @@ def run(args):
         raise InputError("expected K >= 0", "--retries")
     if args.workers is not None and args.scheduler:
         raise InputError("--workers sizes the local cluster; not with --scheduler", "--workers")
+    if args.out is None and not args.check:
+        raise InputError("expected an output folder (--out DIR; only --check runs without)",
+                         "--out")
     sweep = load_sweep(args.file)
     if args.check:
         print(dumps_line({"sweep": sweep.name, "task": sweep.task, "runs": len(sweep.runs),
