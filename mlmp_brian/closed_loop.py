@@ -152,6 +152,7 @@ class ClosedLoop:
                 self.body.add_push(*push)
             # the NAO joints first: a bad name is an error before any Brian2 object exists
             self.motor = MotorMap(spec, self.body.index)
+            self._check_schedule()       # before any Brian2 object exists, as a bad name
             self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
             self._parts(spec.reset, spec.startup, _recovery_program(spec))
             self._prepare(recorder)
@@ -181,15 +182,21 @@ class ClosedLoop:
         self.programs = ProgramSwitch(self.spec, g, cpg.sensors, program, self.ramp,
                                       self.pulses, cfg.control_dt, enabled=cfg.reflex)
 
+    def _check_schedule(self):
+        """InputError if ``--at`` schedules a control the descending controller sets."""
+        d = self.spec.descending
+        if self.config.descending and d and d["enabled"]:
+            from mlmp_brian.loop.descending import check_schedule
+            from mlmp_brian.network_file import expand_key
+            check_schedule(self.spec, [k for e in self.config.schedule
+                                       for k in expand_key(self.spec, e.key, "--at")])
+
     def _descending(self, groups):
         """The descending controller, or None (the network has none, or it is off)."""
         d = self.spec.descending
         if not (self.config.descending and d and d["enabled"]):
             return None
-        from mlmp_brian.loop.descending import LEG_PITCH, DescendingController, check_schedule
-        from mlmp_brian.network_file import expand_key
-        check_schedule(self.spec, [k for e in self.config.schedule
-                                   for k in expand_key(self.spec, e.key, "--at")])
+        from mlmp_brian.loop.descending import LEG_PITCH, DescendingController
         legs = [[self.body.index(n) for n in leg] for leg in LEG_PITCH]
         return DescendingController(self.spec, groups, self.ramp, legs, self.config.control_dt,
                                     speed=self.config.speed)
