@@ -61,7 +61,7 @@ def test_the_course(tmp_path):
     """The course's end within 150 s without a fall."""
     runs = _walks(tmp_path, "--scenario", "course", name="course")
     assert sum(bool(s["reached_end"]) and not s["fell"] for s in runs) >= 4, \
-        [(s["reached_end_at_s"], s["fall_time_s"]) for s in runs]
+        [(s["reached_end_at"], s["fall_time_s"]) for s in runs]
 
 
 @pytest.mark.parametrize("target", [0.05, 0.08, 0.11])
