@@ -11,7 +11,7 @@ from mlmp_brian.cli import main
 from mlmp_brian.recording import load
 from mlmp_brian.resources import networks_dir
 
-BASE = (networks_dir() / "nao_walking.toml").read_text()
+BASE = (networks_dir() / "nao_walking_paper.toml").read_text()   # Fig. 7 as drawn
 
 
 def network(tmp_path, text, name="net.toml"):
