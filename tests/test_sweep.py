@@ -312,14 +312,14 @@ def test_walk_task_options_are_the_walk_commands(tmp_path):
 
 
 def test_walk_task_stops_at_its_timeout(tmp_path):
-    """In the worker (no child process to kill) the walk stops between ticks."""
+    """In the worker (no child process to kill) the walk stops between ticks: its
+    summary says so and it simulated far less than the 20 s asked (no wall-clock
+    assertion: the machines are shared)."""
     from mlmp_brian.errors import SimulationFailed
     from mlmp_brian.tasks import WalkTask
-    t0 = time.time()
     with pytest.raises(SimulationFailed, match="timeout after 0.5 s"):
         WalkTask().run({"scenario": "flat", "duration": 20.0}, {}, 0, tmp_path,
                        timeout_s=0.5)
-    assert time.time() - t0 < 20
     summary = json.loads((tmp_path / "summary.json").read_text())
     assert summary["status"] == "failed" and summary["simulated_s"] < 5.0
 

@@ -182,8 +182,9 @@ def test_bad_option_value_type_exit_2(tmp_path):
 
 
 def test_schedule_changes_descending_control_mid_run(tmp_path):
-    """--at switches the hip pitch RG to a plateau at 1 s: its rhythm stops."""
-    rc, out, s = _walk(tmp_path, "--duration", "2.5", "--no-reflex",
+    """--at switches the hip pitch RG to a plateau at 1 s: its rhythm stops (the
+    descending controller off: it sets the rhythm's sigma_s itself)."""
+    rc, out, s = _walk(tmp_path, "--duration", "2.5", "--no-reflex", "--no-descending",
                        "--at", "1.0:*HipPitch.RG.sigma_s=0.1",
                        "--at", "1.0:*HipPitch.RG.sigma_f=5")
     assert rc == 0
