@@ -5,7 +5,8 @@ The loop is assembled from small parts (:mod:`mlmp_brian.loop`), and one Brian2
 in the paper's data flow at every control tick:
 
 1. descending controls: the descending controller (from the last tick's
-   sensors: the slope estimate and the target speed), the start-up ramp and
+   sensors: the slope estimate and the target speed; it holds once a motor
+   program has switched), the start-up ramp and
    the schedule write PF ``alpha_MLR``/``theta_MLR`` (and any parameter the
    controller or ``--at`` names);
 2. motor map: the JOINT layer's ``angle = posture + I_mn`` (eq. 15) ->
@@ -275,7 +276,9 @@ class ClosedLoop:
         """One control tick (called by Brian2 from the network operation)."""
         body, cfg = self.body, self.config
         t = body.time
-        if self.descending is not None:        # descending controls
+        # descending controls; once a motor program has switched it owns the PF shapes
+        # it set, so the controller holds (it would undo them within a tick)
+        if self.descending is not None and self.programs.switched_at is None:
             self.descending.step(self.last)
         self.ramp.step(t)
         self.schedule.step(t)

@@ -207,3 +207,25 @@ def test_sweep_check_needs_no_out(capsys):
     assert main(["sweep", "course"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--out" in err[0]
+
+
+def test_the_controller_holds_once_a_motor_program_switched(tmp_path):
+    """The recovery program sets the hips' PF shape at the switch; the controller, which
+    also sets the hips' alpha_MLR, must not undo it on the next tick."""
+    out = tmp_path / "w"
+    # after the 5.5 s start-up ramp, which scales the program's alpha_MLR too
+    assert main(["walk", "--duration", "6.6", "--push", "60:0.2:6.0", "--out", str(out)]) in (0, 1)
+    summary = json.loads((out / "summary.json").read_text())
+    t_switch = summary["program_switched_at_s"]
+    assert t_switch is not None and 6.0 <= t_switch < 6.3
+    rec = np.load(out / "recording.npz")
+    names = list(rec["cpg_joint_names"])
+    t = rec["t"]
+    after = (t > t_switch + 0.05) & (t < t_switch + 0.5)
+    assert after.sum() > 10
+    program = load_network("nao_walking").programs["recovery"]["joints"]
+    wanted = sorted(program[j][2]["alpha_MLR"] for j in ("LHipPitch", "RHipPitch"))
+    for k in np.flatnonzero(after):
+        got = sorted(float(rec["PF_alpha_MLR"][k, 2 * names.index(j)])
+                     for j in ("LHipPitch", "RHipPitch"))
+        assert got == pytest.approx(wanted, rel=1e-5), (t[k], got)
