@@ -201,14 +201,6 @@ def test_a_control_may_set_a_list_of_keys(tmp_path):
     assert control_value(c, 0.0, 0.08) == pytest.approx(18.0)
 
 
-def test_sweep_check_needs_no_out(capsys):
-    assert main(["sweep", "course", "--check"]) == 0
-    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["runs"] == 20
-    assert main(["sweep", "course"]) == 2
-    err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "--out" in err[0]
-
-
 def test_the_controller_holds_once_a_motor_program_switched(tmp_path):
     """The recovery program sets the hips' PF shape at the switch; the controller, which
     also sets the hips' alpha_MLR, must not undo it on the next tick."""

@@ -364,3 +364,11 @@ slope = [0.0, 80.0]
     assert len(run_dirs) == 2
     for d in run_dirs:
         assert (d / "walk.log").is_file() and not (d / "run.json").exists()
+
+
+def test_sweep_check_needs_no_out(capsys):
+    assert cli.main(["sweep", "course", "--check"]) == 0
+    assert json.loads(capsys.readouterr().out.strip().splitlines()[-1])["runs"] == 20
+    assert cli.main(["sweep", "course"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--out" in err[0]
