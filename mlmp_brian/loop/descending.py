@@ -31,17 +31,29 @@ LEG_PITCH = (("LHipPitch", "LKneePitch", "LAnklePitch"),
              ("RHipPitch", "RKneePitch", "RAnklePitch"))
 
 
-def control_value(control, slope, speed):
+def speed_term(control, speed):
+    """The speed map's part of a control at ``speed`` (m/s): its value (a control with
+    only a speed map), its factor (a control with both) or None (no speed map)."""
+    v = control["speed"]
+    if v is None:
+        return None
+    return float(np.interp(speed, v["at"], v["value" if control["slope"] is None else "factor"]))
+
+
+def control_value(control, slope, speed, term=None):
     """One control's value at an estimated ``slope`` (deg) and target ``speed`` (m/s).
 
     The slope map's value, times the speed map's factor if it has both maps;
-    a control with only a speed map takes the speed map's value."""
-    s, v = control["slope"], control["speed"]
+    a control with only a speed map takes the speed map's value.  ``term``: the
+    control's :func:`speed_term` at ``speed`` if already known."""
+    if term is None:
+        term = speed_term(control, speed)
+    s = control["slope"]
     if s is None:
-        return float(np.interp(speed, v["at"], v["value"]))
+        return term
     value = float(np.interp(slope, s["at"], s["value"]))
-    if v is not None:
-        value *= float(np.interp(speed, v["at"], v["factor"]))
+    if term is not None:
+        value *= term
     return value
 
 
@@ -130,6 +142,7 @@ class DescendingController:
         self.controls = [d["controls"][n] for n in self.names]
         self.values = np.zeros(len(self.names))      # recorded at every tick
         self._writes = [self._targets(spec, groups, c) for c in self.controls]
+        self._terms, self._terms_speed = None, None     # speed_term of each, at that speed
 
     @staticmethod
     def _targets(spec, groups, control):
@@ -161,8 +174,11 @@ class DescendingController:
         the ramped ``alpha_MLR`` cells towards the values written here."""
         slope = self.estimator.step(sensors)
         speed = self.speed_at(sensors.time)
+        if speed != self._terms_speed:        # the speed maps only change with the speed
+            self._terms = [speed_term(c, speed) for c in self.controls]
+            self._terms_speed = speed
         for k, (c, writes) in enumerate(zip(self.controls, self._writes)):
-            v = control_value(c, slope, speed)
+            v = control_value(c, slope, speed, self._terms[k])
             self.values[k] = v
             for arr, idx, is_alpha in writes:
                 arr[idx] = v
