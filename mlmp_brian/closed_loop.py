@@ -325,8 +325,17 @@ class ClosedLoop:
         return True
 
     # ------------------------------------------------------------ run
-    def run(self, progress=None):
+    def run(self, progress=None, before_tick=None):
         """Run the whole duration in one ``Network.run``.
+
+        Parameters
+        ----------
+        progress : object with ``update(n)``, optional
+            Told every 20 ticks.
+        before_tick : callable, optional
+            Called before every tick; a false return skips the tick (after it
+            stopped the network).  :class:`~mlmp_brian.loop.stepper.SteppedRun`
+            pauses the run here.
 
         Returns
         -------
@@ -339,7 +348,8 @@ class ClosedLoop:
 
         @network_operation(dt=cdt * second, when="start", name="body_coupling")
         def coupling():
-            self.tick()
+            if before_tick is None or before_tick():
+                self.tick()
 
         self.net = Network(*self.cpg.objects, coupling, *self.recorder.monitors(self.cpg.groups))
         self._progress = progress

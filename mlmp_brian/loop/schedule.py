@@ -40,7 +40,31 @@ def parse_schedule(text):
     return entry
 
 
-def parameter_target(spec, groups, sensors, key):
+def parameter_cells(spec, key, source="--at"):
+    """Check a parameter key; returns (population, parameter, joint index or None).
+
+    ``key`` is ``POP.param`` (every cell) or ``JOINT.POP.param`` (no globs; see
+    ``expand_key``) of a dimensionless parameter; otherwise InputError naming
+    ``source`` (the option or file) and the key."""
+    parts = key.split(".")
+    if len(parts) == 2:
+        pop, name, k = parts[0], parts[1], None
+    elif len(parts) == 3:
+        jname, pop, name = parts
+        if jname not in spec.joint_names:
+            raise InputError(f"unknown joint {jname!r}", source, key)
+        k = spec.joint_names.index(jname)
+    else:
+        raise InputError("expected POP.param or JOINT.POP.param", source, key)
+    if pop not in spec.models or name not in spec.models[pop].parameters:
+        raise InputError(f"unknown parameter {name!r} of {pop!r}", source, key)
+    from mlmp_brian.models import same_dimensions
+    if not same_dimensions(spec.models[pop].parameters[name], 1.0):
+        raise InputError(f"{key}: only dimensionless parameters can be set", source, key)
+    return pop, name, k
+
+
+def parameter_target(spec, groups, sensors, key, source="--at"):
     """(group variable array, indices or None for all) that a parameter key writes.
 
     Parameters
@@ -51,29 +75,19 @@ def parameter_target(spec, groups, sensors, key):
     sensors : list of (int, SensorSpec)
         The SN neurons in order (``CPG.sensors``), for ``JOINT.SN.param``.
     key : str
-        ``POP.param`` or ``JOINT.POP.param`` (no globs; see ``expand_key``).
+        As for :func:`parameter_cells` (checked there).
+    source : str
+        The option or file an error names.
     """
-    parts = key.split(".")
-    if len(parts) == 2:
-        pop, name, idx = parts[0], parts[1], None
-    elif len(parts) == 3:
-        jname, pop, name = parts
-        if jname not in spec.joint_names:
-            raise InputError(f"unknown joint {jname!r}", "--at", key)
-        k = spec.joint_names.index(jname)
-        if pop in ("RG", "PF", "MN"):
-            idx = np.array([2 * k, 2 * k + 1])
-        elif pop == "JOINT":
-            idx = np.array([k])
-        else:
-            idx = np.array([n for n, (jj, _) in enumerate(sensors) if jj == k])
+    pop, name, k = parameter_cells(spec, key, source)
+    if k is None:
+        idx = None
+    elif pop in ("RG", "PF", "MN"):
+        idx = np.array([2 * k, 2 * k + 1])
+    elif pop == "JOINT":
+        idx = np.array([k])
     else:
-        raise InputError("expected POP.param or JOINT.POP.param", "--at", key)
-    if pop not in groups or name not in spec.models[pop].parameters:
-        raise InputError(f"unknown parameter {name!r} of {pop!r}", "--at", key)
-    from mlmp_brian.models import same_dimensions
-    if not same_dimensions(spec.models[pop].parameters[name], 1.0):
-        raise InputError(f"{key}: only dimensionless parameters can be scheduled", "--at", key)
+        idx = np.array([n for n, (jj, _) in enumerate(sensors) if jj == k])
     return groups[pop].variables[name].get_value(), idx
 
 
@@ -100,17 +114,28 @@ class Schedule:
                 parameter_target(spec, groups, sensors, k)
         self._pos = 0
 
-    def set_parameter(self, key, value):
-        """Set a descending control (or any dimensionless parameter) now.
+    def writes(self, key, source="--at"):
+        """[(array, selection, is PF alpha_MLR)] that setting ``key`` writes (checked:
+        InputError naming ``source``); resolve once, then :meth:`write` at every tick."""
+        out = []
+        for k in expand_key(self.spec, key, source):
+            arr, idx = parameter_target(self.spec, self.groups, self.sensors, k, source)
+            out.append((arr, slice(None) if idx is None else idx,
+                        k.split(".")[-2:] == ["PF", "alpha_MLR"]))
+        return out
 
-        During the start-up ramp a PF ``alpha_MLR`` set here is where the ramp aims
-        (the ramp would otherwise overwrite it on the next tick)."""
-        for k in expand_key(self.spec, key, "--at"):
-            arr, idx = parameter_target(self.spec, self.groups, self.sensors, k)
-            sel = slice(None) if idx is None else idx
+    def write(self, writes, value):
+        """Write ``value`` through :meth:`writes`' targets.  During the start-up ramp
+        a PF ``alpha_MLR`` written is where the ramp aims (the ramp would otherwise
+        overwrite it on the next tick)."""
+        for arr, sel, is_alpha in writes:
             arr[sel] = value
-            if k.split(".")[-2:] == ["PF", "alpha_MLR"]:
+            if is_alpha:
                 self.ramp.aim(sel, value)
+
+    def set_parameter(self, key, value):
+        """Set a descending control (or any dimensionless parameter) now (see :meth:`write`)."""
+        self.write(self.writes(key), value)
 
     def step(self, t):
         """Apply every entry due by time ``t`` (s); returns how many were applied."""
