@@ -12,6 +12,8 @@ imports lives in one namespace::
 """
 from setuptools import setup
 
+GYMNASIUM = "gymnasium>=1.0,<2"
+
 setup(
     name="mlmp-brian",
     version="0.1.0",
@@ -26,6 +28,7 @@ setup(
         "mlmp_brian.experiments",
         "mlmp_brian.loop",
         "mlmp_brian.tune",
+        "mlmp_brian.gym",
         "mlmp_brian.analysis",
         "mlmp_brian.figures",
         "mlmp_brian.networks",
@@ -62,7 +65,9 @@ setup(
         "cmaes>=0.11,<1",           # Optuna's CmaEsSampler
     ],
     extras_require={
-        "test": ["pytest>=8,<10", "hypothesis>=6.100,<7"],
+        "gym": [GYMNASIUM],                     # mlmp_brian.gym: the environment
+        # the tests check the environment too (gymnasium's check_env in the default run)
+        "test": ["pytest>=8,<10", "hypothesis>=6.100,<7", GYMNASIUM],
     },
     entry_points={"console_scripts": ["mlmp = mlmp_brian.cli:main"]},
 )

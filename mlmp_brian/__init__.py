@@ -31,3 +31,10 @@ def _below_warning(record):
 
 
 _logging.getLogger("brian2.brian2").addFilter(_below_warning)
+
+
+def walk(scenario="flat", out=None, progress=True, **options):
+    """Run one walk (as ``mlmp walk``) and return it as a
+    :class:`~mlmp_brian.walk_result.WalkResult`; see :func:`mlmp_brian.walk_result.walk`."""
+    from mlmp_brian.walk_result import walk as _walk
+    return _walk(scenario, out, progress, **options)

@@ -121,3 +121,55 @@ def load(path):
     """Read a recording written by :meth:`Recorder.save` into a dict of arrays."""
     with np.load(path, allow_pickle=False) as z:
         return {k: z[k] for k in z.files}
+
+
+#: column labels of the recorded arrays whose components are not named in the meta data
+_AXES = {"torso_rpy": ("roll", "pitch", "yaw"), "gyro": "xyz", "accel": "xyz", "com": "xyz",
+         "base_position": "xyz", "contact": "LR",
+         "fsr": [f"{f}:{p}" for f in "LR"
+                 for p in ("FrontLeft", "FrontRight", "RearLeft", "RearRight")]}
+#: the meta-data array naming the components of a recorded array
+_NAMED_BY = {"q": "body_joint_names", "dq": "body_joint_names", "target": "target_names",
+             "JOINT_I_mn": "cpg_joint_names", "SN_phi": "sensor_names",
+             "SN_rho": "sensor_names", "descending_controls": "descending_control_names"}
+
+
+def _labels(rec, key, width):
+    """One label per component of ``rec[key]`` (after flattening each row)."""
+    if key in _AXES:
+        return [str(x) for x in _AXES[key]]
+    if key in _NAMED_BY and _NAMED_BY[key] in rec:
+        return [str(x) for x in rec[_NAMED_BY[key]]]
+    joints = [str(x) for x in rec.get("cpg_joint_names", ())]
+    if width == 2 * len(joints) and (key.startswith(("RG_", "PF", "MN"))):
+        return [f"{j}:{h}" for j in joints for h in "EF"]     # cells 2k (E), 2k+1 (F)
+    return [str(k) for k in range(width)]
+
+
+def to_frame(rec):
+    """A recording as a :class:`pandas.DataFrame`: one row per control tick, indexed
+    by time ``t`` (s), one column per recorded component, named ``SIGNAL:COMPONENT``
+    (e.g. ``q:LHipPitch``, ``RG_V:LHipPitch:E``, ``fsr:L:FrontLeft``, ``torso_rpy:pitch``).
+
+    Values keep their units (docs/python-api.md lists the signals); the meta data
+    (names, the control tick) is in ``frame.attrs``.
+    """
+    import pandas as pd
+    n = len(rec["t"])
+    columns = {}
+    meta = {}
+    for key, value in rec.items():
+        value = np.asarray(value)
+        if key == "t" or value.ndim == 0 or value.dtype.kind in "US" or len(value) != n:
+            if key != "t":
+                meta[key] = value.tolist()
+            continue
+        flat = value.reshape(n, -1)
+        if flat.shape[1] == 1 and value.ndim == 1:
+            columns[key] = flat[:, 0]
+            continue
+        for label, col in zip(_labels(rec, key, flat.shape[1]), flat.T):
+            columns[f"{key}:{label}"] = col
+    frame = pd.DataFrame(columns, index=pd.Index(np.asarray(rec["t"]), name="t"))
+    frame.attrs.update(meta)
+    return frame

@@ -1,26 +1,41 @@
-"""Plots of a closed-loop walk (PNG, Agg backend, written atomically).
+"""Plots of a closed-loop walk (PNG written atomically, or a Figure for a notebook).
 
 Each function takes the recording (dict of arrays, :mod:`mlmp_brian.recording`)
-and a path; none shows a window.
+and a path: it writes the PNG there, or with ``path=None`` returns the
+:class:`matplotlib.figure.Figure` (a notebook shows it).  None uses pyplot, so
+none changes the user's matplotlib backend or opens a window.
 """
 import numpy as np
 
 from mlmp_brian.provenance import atomic_path
 
 
+class _Figures:
+    """What the plots need of pyplot (``figure``, ``subplots``), without pyplot's
+    global state: figures are plain :class:`~matplotlib.figure.Figure` objects."""
+
+    @staticmethod
+    def figure(figsize=None):
+        from matplotlib.figure import Figure
+        return Figure(figsize=figsize)
+
+    @staticmethod
+    def subplots(nrows=1, ncols=1, figsize=None, **kwargs):
+        fig = _Figures.figure(figsize)
+        return fig, fig.subplots(nrows, ncols, **kwargs)
+
+
 def _plt():
-    import matplotlib
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-    return plt
+    return _Figures
 
 
 def _save(fig, path):
-    plt = _plt()
+    """Write ``fig`` as a PNG to ``path`` and return the path; ``path`` None: return ``fig``."""
     fig.tight_layout()
+    if path is None:
+        return fig
     with atomic_path(path) as tmp:
         fig.savefig(tmp, format="png", dpi=100)
-    plt.close(fig)
     return path
 
 

@@ -313,27 +313,40 @@ def standing_after(facts, t):
     return facts["simulated_s"] >= t - 1e-9
 
 
-def poincare_summary(rec, facts, out):
-    """Figs. 10-11: the Poincaré analysis of torso pitch up to the fall; writes the plot."""
+def poincare_fit(rec, facts):
+    """Figs. 10-11: the Poincaré analysis of torso pitch up to the fall; returns
+    (its result, :func:`mlmp_brian.analysis.poincare.poincare`; the recording up to the fall)."""
     import numpy as np
 
-    from mlmp_brian import walk_plots
     from mlmp_brian.analysis.poincare import poincare
     t = rec["t"]
     end = len(t)
     if facts["fall_time_s"] is not None:
         end = int(np.searchsorted(t, facts["fall_time_s"]))
-    fp = poincare(t[:end], rec["torso_rpy"][:end, 1])
-    walk_plots.poincare({k: v[:end] if getattr(v, "ndim", 0) and len(v) == len(t) else v
-                         for k, v in rec.items()}, fp, Path(out) / "poincare.png",
-                        "torso inclination (pitch): phase diagram, return map, cobweb")
+    cut = {k: v[:end] if getattr(v, "ndim", 0) and len(v) == len(t) else v
+           for k, v in rec.items()}
+    return poincare(cut["t"], cut["torso_rpy"][:, 1]), cut
+
+
+def poincare_summary(rec, facts, out=None):
+    """The Poincaré analysis' summary fields; writes its plot into the folder ``out``
+    (None: no plot)."""
+    from mlmp_brian import walk_plots
+    fp, cut = poincare_fit(rec, facts)
+    if out is not None:
+        walk_plots.poincare(cut, fp, Path(out) / "poincare.png",
+                            "torso inclination (pitch): phase diagram, return map, cobweb")
     return {"r_star": fp["r_star"], "map_slope": fp["map_slope"], "returns": fp["returns"],
             "fitted": fp["fitted"], "residual_sd": fp["residual_sd"],
             "section": "torso pitch maxima (inclination velocity + to -)"}
 
 
-def walk_once(sc, spec, config, settings, out, video=False, progress=None):
-    """One walk of a scenario into ``out``: summary (also written), plots; returns it."""
+def walk_run(sc, spec, config, settings, out=None, video=False, progress=None):
+    """One walk of a scenario: (summary, recording arrays, loop facts).
+
+    With an output folder ``out`` the summary, recording and plots are written
+    there (what ``mlmp walk`` leaves); without, nothing is written (a notebook's
+    walk, :func:`mlmp_brian.walk_result.walk`)."""
     from mlmp_brian import walk_plots
     from mlmp_brian.provenance import write_json
     facts, rec = simulate(spec, config, out, video=video, label=f"walk-{sc.name}",
@@ -344,12 +357,18 @@ def walk_once(sc, spec, config, settings, out, video=False, progress=None):
     if config.pushes:
         end = max(s + d for _, d, s, _ in config.pushes)
         summary["standing_5s_after_push"] = standing_after(facts, end + 5.0)
-        if facts["program_switched_at_s"] is not None or config.reflex:
+        if out is not None and (facts["program_switched_at_s"] is not None or config.reflex):
             walk_plots.pattern_switch(rec, facts["program_switched_at_s"], out / "fig12.png",
                                       f"{sc.name}: motor program switch")
-    write_json(out / "summary.json", summary)
-    plots(rec, facts, out, f"{sc.name}")
-    return summary
+    if out is not None:
+        write_json(out / "summary.json", summary)
+        plots(rec, facts, out, f"{sc.name}")
+    return summary, rec, facts
+
+
+def walk_once(sc, spec, config, settings, out, video=False, progress=None):
+    """One walk of a scenario into ``out``: summary (also written), plots; returns it."""
+    return walk_run(sc, spec, config, settings, out, video, progress)[0]
 
 
 def report_lines(summary):
