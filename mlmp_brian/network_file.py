@@ -27,7 +27,7 @@ from mlmp_brian.network_descending import descending_override, read_descending
 from mlmp_brian.resources import find_network, networks_dir
 from mlmp_brian.signals import parse_signal
 from mlmp_brian.validate import (check_keys, choice, get_number, number, parse_number,
-                                 read_toml, require, table)
+                                 read_toml, require, table, text)
 
 #: populations of the MLMP-CPG and whether they come in E/F pairs per joint
 POPULATIONS = {"RG": True, "PF": True, "MN": True, "SN": False, "JOINT": False}
@@ -119,7 +119,7 @@ class NetworkSpec:
 
 def load_table(name, src, key):
     """Read a synaptic table (paper Tables 1–3) from ``networks/tables/NAME.toml``."""
-    p = Path(name)
+    p = Path(text(name, src, key, "a table name or path"))
     if not p.suffix:
         cand = [Path(src).parent / "tables" / f"{name}.toml",
                 networks_dir() / "tables" / f"{name}.toml"]

@@ -40,7 +40,8 @@ import numpy as np
 
 from mlmp_brian.errors import InputError
 from mlmp_brian.tasks import get_task
-from mlmp_brian.validate import check_keys, flag, head_table, number, read_toml, table
+from mlmp_brian.validate import (check_keys, flag, head_table, number, read_toml, strings,
+                                 table, text)
 
 _TOP_KEYS = {"sweep", "base", "vary", "plot"}
 _SWEEP_KEYS = {"name", "description", "task", "repeats", "seed", "seeds", "metrics",
@@ -299,18 +300,22 @@ def _plot(p, n, axes, metrics, src):
     for k in ("x", "y", "metric") if kind == "heatmap" else ("x", "metric"):
         if k not in p:
             raise InputError(f"a {kind} needs {k}", src, where)
+    for k in ("x", "y", "metric", "title"):
+        if k in p:
+            text(p[k], src, f"{where}.{k}", "a parameter, metric or title")
     for k in ("x", "y"):
         if k in p and p[k] not in axes:
             raise InputError(f"{p[k]!r} is not a swept parameter (swept: "
                              f"{', '.join(axes) or 'none'})", src, f"{where}.{k}")
     group = p.get("group", [])
-    group = [group] if isinstance(group, str) else group
+    group = [group] if isinstance(group, str) else strings(group, src, f"{where}.group",
+                                                           "swept parameters")
     for g in group:
         if g not in axes:
             raise InputError(f"{g!r} is not a swept parameter", src, f"{where}.group")
     if p["metric"] not in [m.name for m in metrics]:
         raise InputError(f"{p['metric']!r} is not one of the metrics", src, f"{where}.metric")
-    selected = p.get("where", {})
+    selected = table(p.get("where", {}), src, f"{where}.where")
     check_keys(selected, set(axes), src, f"{where}.where")
     for k, v in selected.items():
         if v not in axes[k]:

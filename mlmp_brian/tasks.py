@@ -155,7 +155,7 @@ TASKS = {t.name: t for t in (CellTask(), NetworkTask(), WalkTask())}
 
 
 def get_task(name, source=None, key="sweep.task"):
-    if name not in TASKS:
+    if not isinstance(name, str) or name not in TASKS:
         raise InputError(f"unknown task {name!r}; expected one of {', '.join(TASKS)}", source,
                          key)
     return TASKS[name]

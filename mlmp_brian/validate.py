@@ -111,6 +111,13 @@ def choice(value, choices, src, key):
     return value
 
 
+def text(value, src, key, what="a name"):
+    """A non-empty string."""
+    if not isinstance(value, str) or not value.strip():
+        raise InputError(f"expected {what} (a string), got {value!r}", src, key)
+    return value
+
+
 def strings(value, src, key, what="names"):
     """A list of strings."""
     if not isinstance(value, list) or not all(isinstance(v, str) for v in value):

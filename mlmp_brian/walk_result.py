@@ -73,7 +73,7 @@ class WalkResult:
         if name == "program":
             return walk_plots.pattern_switch(rec, f["program_switched_at_s"], None,
                                              f"{title}: motor program switch")
-        from mlmp_brian.experiments.walk import poincare_fit
+        from mlmp_brian.experiments.walk_metrics import poincare_fit
         fp, cut = poincare_fit(rec, f)
         return walk_plots.poincare(cut, fp, None, "torso inclination (pitch): phase diagram, "
                                    "return map, cobweb")

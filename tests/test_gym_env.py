@@ -193,3 +193,37 @@ def test_the_observation_table_in_the_docs_matches_the_code():
     rows = re.findall(r"^\| (\d+) \| `([^`]+)` \|", doc.read_text(encoding="utf-8"), re.M)
     names = observation_names(load_network("nao_walking").joint_names)
     assert [(int(i), n) for i, n in rows] == list(enumerate(names))
+
+
+def test_the_pages_example_runs(capsys):
+    """docs/gym.md's first example, as written (a 10 s episode of the default controls)."""
+    import re
+    from pathlib import Path
+    doc = Path(__file__).resolve().parents[1] / "docs" / "gym.md"
+    block = re.findall(r"```python\n(.*?)```", doc.read_text(encoding="utf-8"), re.S)[0]
+    ns = {}
+    exec(compile(block, str(doc), "exec"), ns)
+    assert ns["info"]["time_s"] == pytest.approx(10.0) and not ns["info"]["fell"]
+    distance, fell = capsys.readouterr().out.split()
+    assert float(distance) > 0.2 and fell == "False"
+
+
+def test_the_learning_example_runs_a_short_search(tmp_path):
+    """docs/examples/learn_descending_policy.py with 2 generations of 3 candidates of
+    1 s episodes: its log and its learning curve."""
+    import importlib.util
+    import json
+    from pathlib import Path
+    path = Path(__file__).resolve().parents[1] / "docs" / "examples" / "learn_descending_policy.py"
+    spec = importlib.util.spec_from_file_location("learn_descending_policy", path)
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        module.main(["--out", str(tmp_path), "--generations", "2", "--popsize", "3",
+                     "--episode", "1", "--train-seeds", "0", "--test-seeds", "1"])
+    log = json.loads((tmp_path / "learning.json").read_text())
+    assert [g["generation"] for g in log["generations"]] == [1, 2]
+    assert all(len(g["fitness"]) == 3 for g in log["generations"])
+    assert len(log["best_params"]) == 20 and log["default_on_test"]["distance_m"][0] > 0
+    assert (tmp_path / "learning_curve.png").stat().st_size > 10_000

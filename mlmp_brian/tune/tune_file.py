@@ -153,8 +153,9 @@ def _walk(n, w, base, src):
     except InputError as exc:
         raise InputError(exc.message, src, f"{where}.scenario") from None
     seeds = w.get("seeds", [0])
-    if (not isinstance(seeds, list) or not seeds or len(set(seeds)) != len(seeds)
-            or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)):
+    if (not isinstance(seeds, list) or not seeds
+            or not all(isinstance(s, int) and not isinstance(s, bool) for s in seeds)
+            or len(set(seeds)) != len(seeds)):
         raise InputError("expected a list of distinct integers", src, f"{where}.seeds")
     duration = number(w.get("duration", scenario.duration), src, f"{where}.duration",
                       positive=True, unit="s")
