@@ -63,7 +63,7 @@ BAD = {   # what is changed -> (replace this, by that, the key the error names)
                            "walks[0].set.PF.beta"),
     "metric no walk writes": ('distance_m = 10.0', 'distance_mm = 10.0',
                               "score.weights.distance_mm"),
-    "push metric without a push": ('metric = "steps"', 'metric = "standing_5s_after_push"',
+    "push metric without a push": ('metric = "steps"', 'metric = "upright_5s_after_push"',
                                    "score.constraints[0].metric"),
     "empty battery": ('[[walks]]\nscenario = "flat"\nduration = 1.0\nseeds = [0]', '',
                       "walks"),

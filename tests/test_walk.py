@@ -377,7 +377,7 @@ def test_push_triggers_the_recovery_program(pushed):
 def test_push_with_reflex_stands_5s_later(pushed):
     """Measured (seeds 0-4): standing 5 s after the push on 4 of 5."""
     with_reflex, _, _ = pushed
-    assert sum(bool(s["standing_5s_after_push"]) for s in with_reflex) >= 3
+    assert sum(bool(s["upright_5s_after_push"]) for s in with_reflex) >= 3
 
 
 @pytest.mark.slow
@@ -400,7 +400,7 @@ def test_walking_circuit_stands_after_the_push_at_most_phases_of_the_step(tmp_pa
         t = round(8.9 + 0.05 * k, 2)
         runs = _walks(tmp_path, "--scenario", "push", "--push", f"34:0.1:{t}",
                       "--duration", f"{t + 5.2:.2f}", seeds=(0, 1, 2), name=f"t{k}")
-        standing += sum(bool(s["standing_5s_after_push"]) for s in runs)
+        standing += sum(bool(s["upright_5s_after_push"]) for s in runs)
     assert standing >= 24, standing
 
 

@@ -21,7 +21,7 @@ from pathlib import Path
 
 from mlmp_brian.errors import InputError
 from mlmp_brian.experiments.walk_metrics import (  # noqa: F401 (reached_end_at: API)
-    poincare_summary, reached_end_at, standing_after)
+    poincare_summary, push_outcome, reached_end_at)
 
 #: the fields ``mlmp walk`` prints as its one-line summary
 PRINTED = ("scenario", "status", "simulated_s", "fell", "fall_time_s", "distance_m",
@@ -309,8 +309,7 @@ def walk_run(sc, spec, config, settings, out=None, video=False, progress=None):
     if sc.poincare:
         summary["poincare"] = poincare_summary(rec, facts, out)
     if config.pushes:
-        end = max(s + d for _, d, s, _ in config.pushes)
-        summary["standing_5s_after_push"] = standing_after(facts, end + 5.0)
+        summary.update(push_outcome(rec, facts, config.pushes))
         if out is not None and (facts["program_switched_at_s"] is not None or config.reflex):
             walk_plots.pattern_switch(rec, facts["program_switched_at_s"], out / "fig12.png",
                                       f"{sc.name}: motor program switch")

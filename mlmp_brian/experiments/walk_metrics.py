@@ -53,3 +53,50 @@ def poincare_summary(rec, facts, out=None):
     return {"r_star": fp["r_star"], "map_slope": fp["map_slope"], "returns": fp["returns"],
             "fitted": fp["fitted"], "residual_sd": fp["residual_sd"],
             "section": "torso pitch maxima (inclination velocity + to -)"}
+
+
+#: how far (m) the CoM must go on within :data:`AGAIN_WITHIN_S` of a push's end
+AGAIN_DISTANCE_M = 0.3
+AGAIN_WITHIN_S = 10.0
+
+
+def gait_phase(t, landings):
+    """Fraction of the stride at time ``t`` (s): the time since the last left landing
+    over the stride (that landing to the next left one; without a next one, the
+    stride before), or None before the second left landing."""
+    left = [tl for tl, foot in landings if foot == 0]
+    before = [tl for tl in left if tl <= t]
+    if not before:
+        return None
+    k = left.index(before[-1])
+    if k + 1 < len(left):
+        stride = left[k + 1] - left[k]
+    elif k >= 1:
+        stride = left[k] - left[k - 1]
+    else:
+        return None
+    return (t - left[k]) / stride if stride > 0 else None
+
+
+def push_outcome(rec, facts, pushes):
+    """What a push did (the summary's fields of a pushed walk).
+
+    ``upright_5s_after_push``: no fall up to 5 s after the last push's end (and the
+    run got there); ``walking_again``: the CoM at least :data:`AGAIN_DISTANCE_M`
+    further forward (+x) within :data:`AGAIN_WITHIN_S` of the push's end, without a
+    fall by then; ``distance_after_push_m``: the CoM's x at the end of the walk (or
+    at its fall) less at the push's end; ``push_phase``: :func:`gait_phase` at the
+    first push's start.
+    """
+    import numpy as np
+    end = max(s + d for _, d, s, _ in pushes)
+    t, x = np.asarray(rec["t"], float), np.asarray(rec["com"][:, 0], float)
+    fell = facts["fall_time_s"]
+    stop = len(t) if fell is None else int(np.searchsorted(t, fell))
+    k0 = min(int(np.searchsorted(t, end)), max(stop - 1, 0))
+    window = slice(k0, min(stop, int(np.searchsorted(t, end + AGAIN_WITHIN_S, "right"))))
+    again = bool(stop > k0 and x[window].max() - x[k0] >= AGAIN_DISTANCE_M)
+    return {"upright_5s_after_push": standing_after(facts, end + 5.0),
+            "walking_again": again and (fell is None or fell > end + AGAIN_WITHIN_S),
+            "distance_after_push_m": float(x[stop - 1] - x[k0]) if stop > k0 else 0.0,
+            "push_phase": gait_phase(min(s for _, _, s, _ in pushes), facts["landings"])}

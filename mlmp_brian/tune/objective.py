@@ -18,7 +18,7 @@ WALK_METRICS = ("simulated_s", "fell", "fall_time_s", "distance_m", "mean_speed_
                 "cadence_steps_per_s", "slope_deg", "wall_s", "real_time_factor",
                 "phase_resets", "walking_time_s", "total_mass_kg")
 #: written only by walks with a push
-PUSH_METRICS = ("standing_5s_after_push",)
+PUSH_METRICS = ("upright_5s_after_push", "walking_again", "distance_after_push_m")
 #: the magnitude told for an infeasible trial (the worst possible, but finite)
 INFEASIBLE = 1.0e9
 

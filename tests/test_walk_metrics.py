@@ -1,0 +1,49 @@
+"""What a walk's summary says about a push: upright, walking again, the gait phase."""
+import numpy as np
+import pytest
+
+from mlmp_brian.experiments.walk_metrics import gait_phase, push_outcome
+
+LANDINGS = [(1.0, 0), (1.3, 1), (2.0, 0), (2.3, 1), (3.0, 0)]
+
+
+@pytest.mark.parametrize("t, phase", [(2.5, 0.5), (1.0, 0.0), (2.9, 0.9), (3.2, 0.2),
+                                      (0.5, None)])
+def test_gait_phase_is_the_fraction_of_the_stride_since_the_left_landing(t, phase):
+    got = gait_phase(t, LANDINGS)
+    assert got == pytest.approx(phase) if phase is not None else got is None
+
+
+def _walk(speed_after, fall=None, duration=20.0):
+    t = np.arange(0, duration, 0.01)
+    x = np.where(t < 5.1, 0.05 * t, 0.05 * 5.1 + speed_after * (t - 5.1))
+    rec = {"t": t, "com": np.column_stack([x, 0 * t, 0.3 + 0 * t])}
+    facts = {"fall_time_s": fall, "simulated_s": duration, "landings": LANDINGS}
+    return rec, facts
+
+
+
+
+def test_a_walk_that_goes_on_is_walking_again():
+    rec, facts = _walk(0.05)
+    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    assert out["upright_5s_after_push"] and out["walking_again"]
+    assert out["distance_after_push_m"] == pytest.approx(0.05 * (19.99 - 5.1), abs=1e-3)
+    assert out["push_phase"] == pytest.approx(1.0 / 1.0 * (5.0 - 3.0) / 1.0)
+
+
+def test_standing_still_is_upright_but_not_walking_again():
+    rec, facts = _walk(0.0)
+    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    assert out["upright_5s_after_push"] and not out["walking_again"]
+    assert out["distance_after_push_m"] == pytest.approx(0.0, abs=1e-9)
+
+
+def test_a_fall_within_10s_is_not_walking_again_even_after_0_3m():
+    rec, facts = _walk(0.1, fall=12.0)         # 0.3 m by 8.1 s, then falls
+    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    assert out["upright_5s_after_push"] and not out["walking_again"]
+    assert out["distance_after_push_m"] == pytest.approx(0.1 * (12.0 - 5.1), abs=2e-3)
+    rec, facts = _walk(0.1, fall=8.0)
+    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    assert not out["upright_5s_after_push"] and not out["walking_again"]
