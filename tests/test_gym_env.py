@@ -227,3 +227,6 @@ def test_the_learning_example_runs_a_short_search(tmp_path):
     assert all(len(g["fitness"]) == 3 for g in log["generations"])
     assert len(log["best_params"]) == 20 and log["default_on_test"]["distance_m"][0] > 0
     assert (tmp_path / "learning_curve.png").stat().st_size > 10_000
+    result = module.main(["--out", str(tmp_path), "--evaluate", "3-4"])
+    assert result["seeds"] == [3, 4] and len(result["best"]["distance_m"]) == 2
+    assert json.loads((tmp_path / "evaluation.json").read_text())["default"] == result["default"]

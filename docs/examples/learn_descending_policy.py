@@ -19,8 +19,13 @@ test-seed distances, the best parameters, the seeds, versions) and
 
     python docs/examples/learn_descending_policy.py --out runs/learn
 
-(defaults: 10 generations of 8 candidates, 12 s episodes, training seeds 0 1,
-test seeds 100 101 102).
+(defaults: 10 generations of 8 candidates, 12 s episodes, training seeds 0-3,
+test seeds 100 101 102), and the rate over ten more seeds from::
+
+    python docs/examples/learn_descending_policy.py --out runs/learn --evaluate 200-209
+
+which walks the search's best policy and the default controls on those seeds and
+writes ``evaluation.json``.
 """
 import argparse
 import json
@@ -93,6 +98,32 @@ def plot(log, path):
     fig.savefig(path, dpi=100)
 
 
+def evaluate_saved(args):
+    """The ``--evaluate A-B`` mode: the saved best policy against the default controls."""
+    import gymnasium as gym
+
+    import mlmp_brian.gym  # noqa: F401
+    from mlmp_brian.provenance import versions, write_json
+    out = Path(args.out)
+    log = json.loads((out / "learning.json").read_text())
+    a, b = (int(v) for v in args.evaluate.split("-"))
+    seeds = list(range(a, b + 1))
+    env = gym.make("mlmp/NaoWalk-v0", controls=[tuple(c) for c in log["controls"]],
+                   max_duration=log["episode_s"])
+    try:
+        result = {"seeds": seeds, "episode_s": log["episode_s"], "versions": versions(),
+                  "best": evaluate(env, np.array(log["best_params"]), seeds),
+                  "default": evaluate(env, np.zeros(len(log["best_params"])), seeds)}
+    finally:
+        env.close()
+    write_json(out / "evaluation.json", result)
+    for name in ("best", "default"):
+        r = result[name]
+        print(json.dumps({"policy": name, "fell": sum(r["fell"]), "of": len(seeds),
+                          "distance_m": [round(d, 3) for d in r["distance_m"]]}))
+    return result
+
+
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", required=True, help="output folder")
@@ -100,10 +131,15 @@ def main(argv=None):
     ap.add_argument("--popsize", type=int, default=8)
     ap.add_argument("--episode", type=float, default=12.0, help="simulated s per episode")
     ap.add_argument("--sigma", type=float, default=0.15, help="CMA-ES initial step")
-    ap.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1])
+    ap.add_argument("--train-seeds", type=int, nargs="+", default=[0, 1, 2, 3])
     ap.add_argument("--test-seeds", type=int, nargs="+", default=[100, 101, 102])
     ap.add_argument("--seed", type=int, default=0, help="the optimiser's seed")
+    ap.add_argument("--evaluate", metavar="A-B",
+                    help="instead of searching: walk the best policy of OUT/learning.json and "
+                         "the default controls on seeds A..B; write OUT/evaluation.json")
     args = ap.parse_args(argv)
+    if args.evaluate:
+        return evaluate_saved(args)
     import gymnasium as gym
     from cmaes import CMA
 
