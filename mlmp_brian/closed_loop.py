@@ -65,6 +65,7 @@ from mlmp_brian.loop.motor_map import LayerOutput, MotorMap, start_posture
 from mlmp_brian.loop.phase_reset import PhaseReset
 from mlmp_brian.loop.programs import ProgramSwitch
 from mlmp_brian.loop.pulses import Pulses
+from mlmp_brian.perturbations import BALL_DISTANCE_M, BALL_RADIUS_M
 from mlmp_brian.loop.schedule import Schedule, ScheduleEntry, parse_schedule  # noqa: F401 (API)
 from mlmp_brian.loop.sensor_map import SensorMap
 from mlmp_brian.loop.startup import StartupRamp
@@ -85,6 +86,7 @@ class LoopConfig:
     descending: bool = True             # the network's descending controller, if it has one
     speed: float = None                 # its target speed (m/s); None: the network's
     pushes: list = field(default_factory=list)      # (N, duration, start, direction)
+    balls: list = field(default_factory=list)       # (kg, m/s, release s, direction deg)
     schedule: list = field(default_factory=list)    # ScheduleEntry
     seed: int = 0
     stop_after_fall: float = 1.0        # keep simulating this long after a fall
@@ -151,6 +153,9 @@ class ClosedLoop:
         try:
             for push in config.pushes:
                 self.body.add_push(*push)
+            for mass, speed, at, direction in config.balls:
+                self.body.throw_ball(mass, speed, at, direction, radius_m=BALL_RADIUS_M,
+                                     distance_m=BALL_DISTANCE_M)
             # the NAO joints first: a bad name is an error before any Brian2 object exists
             self.motor = MotorMap(spec, self.body.index)
             self._check_schedule()       # before any Brian2 object exists, as a bad name

@@ -15,6 +15,24 @@ from mlmp_brian.errors import InputError
 from mlmp_brian.validate import parse_number
 
 
+def _colon_numbers(text, form, key):
+    """The finite numbers of ``"A:B:C[:D]"`` (``form`` names them; the optional last
+    one defaults to 0); InputError naming ``key`` otherwise."""
+    parts = str(text).split(":")
+    n = form.count(":") + 1
+    if len(parts) not in (n - 1, n):
+        raise InputError(f"expected {form}, got {text!r}", key=key)
+    try:
+        values = [float(x) for x in parts]
+    except ValueError:
+        raise InputError(f"expected numbers in {form}, got {text!r}", key=key) from None
+    if not all(math.isfinite(v) for v in values):
+        raise InputError(f"{key} values must be finite, got {text!r}", key=key)
+    if len(values) == n - 1:
+        values.append(0.0)
+    return tuple(values)
+
+
 def parse_push(text):
     """Read a push written ``"N:DURATION:TIME[:DIRECTION]"`` (an option's value).
 
@@ -34,19 +52,38 @@ def parse_push(text):
     InputError
         If the text is not three or four finite numbers (key ``--push``).
     """
-    parts = text.split(":")
-    if len(parts) not in (3, 4):
-        raise InputError(f"expected N:DURATION:TIME[:DIRECTION], got {text!r}", key="--push")
-    try:
-        values = [float(x) for x in parts]
-    except ValueError:
-        raise InputError(f"expected numbers in N:DURATION:TIME[:DIRECTION], got {text!r}",
-                         key="--push") from None
-    if not all(math.isfinite(v) for v in values):
-        raise InputError(f"push values must be finite, got {text!r}", key="--push")
-    if len(values) == 3:
-        values.append(0.0)
-    return tuple(values)
+    return _colon_numbers(text, "N:DURATION:TIME[:DIRECTION]", "--push")
+
+
+#: where a ball of ``--ball`` is released: this far from the torso (m), radius (m)
+BALL_DISTANCE_M, BALL_RADIUS_M = 0.4, 0.05
+
+
+def parse_ball(text):
+    """Read a thrown ball written ``"MASS:SPEED:TIME[:DIRECTION]"`` (``--ball``).
+
+    Mass (kg, > 0), horizontal speed (m/s, > 0), release time (s, >= 0) and the
+    direction of flight (deg of the heading, 0 thrown from behind; default 0).  The
+    ball is released :data:`BALL_DISTANCE_M` from the torso's centre of mass and
+    reaches it ``BALL_DISTANCE_M / SPEED`` later; its momentum ``MASS * SPEED``
+    (kg m/s = N s) is the most a perfectly plastic hit passes on (an elastic one up
+    to twice that): 34 N for 0.1 s is 3.4 N s, e.g. ``--ball 0.5:6.8:9``.
+
+    Returns
+    -------
+    tuple of float
+        ``(mass kg, speed m/s, time s, direction deg)``.
+    """
+    mass, speed, at, direction = _colon_numbers(text, "MASS:SPEED:TIME[:DIRECTION]", "--ball")
+    if mass <= 0 or speed <= 0 or at < 0:
+        raise InputError(f"a ball needs mass > 0 kg, speed > 0 m/s and time >= 0 s, got "
+                         f"{text!r}", key="--ball")
+    return mass, speed, at, direction
+
+
+def ball_arrival_s(ball):
+    """When a ``(mass, speed, time, direction)`` ball reaches the torso (s)."""
+    return ball[2] + BALL_DISTANCE_M / ball[1]
 
 
 @dataclass

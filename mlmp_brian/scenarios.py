@@ -35,6 +35,8 @@ class Scenario:
         instead of the infinite plane of ``slope_deg``.
     pushes : list of tuple
         ``(force N, duration s, start s, direction deg)``.
+    balls : list of tuple
+        ``(mass kg, speed m/s, release s, direction deg)`` thrown at the torso.
     phase_resetting, reflex : bool
         Phase resetting at foot landing (Sect. 4.3); the accelerometer-triggered
         recovery motor program (Sect. 5.3).
@@ -56,6 +58,7 @@ class Scenario:
     slope_deg: float = 0.0
     terrain: str = None
     pushes: list = field(default_factory=list)
+    balls: list = field(default_factory=list)
     phase_resetting: bool = True
     reflex: bool = True
     descending: bool = True

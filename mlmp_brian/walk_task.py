@@ -43,23 +43,25 @@ class WalkTask:
     not with ``slope``) and ``posture_jitter`` (rad), the switches ``reflex``,
     ``phase_resetting`` and ``descending``, the target ``speed`` (m/s) and one push given as
     ``push.force`` (N), ``push.duration`` (s), ``push.time`` (s) and
-    ``push.direction`` (deg, 0 from behind).  The walk runs in the process that
+    ``push.direction`` (deg, 0 from behind), and one thrown ball as ``ball.mass`` (kg),
+    ``ball.speed`` (m/s), ``ball.time`` (s) and ``ball.direction`` (deg).  The walk runs in the process that
     calls :meth:`run` (the Dask worker, or with ``isolation = "process"`` a child
     of its own); ``timeout_s`` stops it between control ticks.
     """
 
     name = "walk"
-    base_keys = {"scenario", "network", "duration", "set", "push", "slope", "reflex",
+    base_keys = {"scenario", "network", "duration", "set", "push", "ball", "slope", "reflex",
                  "phase_resetting", "descending", "speed", "sole_spin", "at", "terrain",
                  "posture_jitter"}
     #: the loop's switches (the WalkOptions fields of the same names)
     switches = ("reflex", "phase_resetting", "descending")
     option_keys = {"scenario", "slope", "speed", "duration", "push.force", "push.duration",
-                   "push.time", "push.direction", "terrain", "posture_jitter"} | set(switches)
+                   "push.time", "push.direction", "ball.mass", "ball.speed", "ball.time",
+                   "ball.direction", "terrain", "posture_jitter"} | set(switches)
     isolation = "worker"
 
     def check_base(self, base, source):
-        from mlmp_brian.perturbations import parse_push
+        from mlmp_brian.perturbations import parse_ball, parse_push
         check_keys(base, self.base_keys, source, "base")
         if not isinstance(base.get("scenario"), str):
             raise InputError("a walk sweep names its scenario: scenario = 'NAME'", source,
@@ -83,15 +85,16 @@ class WalkTask:
         if "sole_spin" in base:
             number(base["sole_spin"], source, "base.sole_spin", minimum=0, unit="m")
         self._check_schedule(base.get("at", []), source)
-        push = base.get("push", [])
-        if not isinstance(push, list):
-            raise InputError("expected a list of 'N:DURATION:TIME[:DIR]' strings", source,
-                             "base.push")
-        for n, p in enumerate(push):
-            try:
-                parse_push(str(p))
-            except InputError as exc:
-                raise InputError(exc.message, source, f"base.push[{n}]") from None
+        for name, parse, form in (("push", parse_push, "N:DURATION:TIME[:DIR]"),
+                                  ("ball", parse_ball, "MASS:SPEED:TIME[:DIR]")):
+            items = base.get(name, [])
+            if not isinstance(items, list):
+                raise InputError(f"expected a list of '{form}' strings", source, f"base.{name}")
+            for n, p in enumerate(items):
+                try:
+                    parse(str(p))
+                except InputError as exc:
+                    raise InputError(exc.message, source, f"base.{name}[{n}]") from None
 
     @staticmethod
     def _one_ground(names, source, key):
@@ -157,7 +160,8 @@ class WalkTask:
                 number(v, source, "vary.posture_jitter", minimum=0, unit="rad")
             elif key != "scenario":   # scenarios are checked with their networks
                 number(v, source, f"vary.{key}",
-                       positive=key in ("duration", "push.duration", "speed"))
+                       positive=key in ("duration", "push.duration", "speed", "ball.mass",
+                                        "ball.speed"))
 
     def check_params(self, base, values, source):
         """Check the base and every swept value (``values``: name -> list of values)."""
@@ -176,9 +180,10 @@ class WalkTask:
             for net in networks:
                 for v in vals:
                     _check_override(net, key, v, source)
-        pushed = [k for k in values if k.startswith("push.")]
-        if pushed and "push.force" not in values:
-            raise InputError("a swept push needs push.force", source, pushed[0])
+        for what, needs in (("push.", "push.force"), ("ball.", "ball.mass")):
+            swept = [k for k in values if k.startswith(what)]
+            if swept and needs not in values:
+                raise InputError(f"a swept {what[:-1]} needs {needs}", source, swept[0])
 
     def metric_names(self, base):
         return None  # the walk summary's fields are checked when the runs come back
@@ -193,6 +198,11 @@ class WalkTask:
             push = [params["push.force"], params.get("push.duration", 0.1),
                     params.get("push.time", 3.0), params.get("push.direction", 0.0)]
             pushes.append(":".join(str(float(x)) for x in push))
+        balls = [str(b) for b in base.get("ball", [])]
+        if "ball.mass" in params:
+            ball = [params["ball.mass"], params.get("ball.speed", 6.8),
+                    params.get("ball.time", 3.0), params.get("ball.direction", 0.0)]
+            balls.append(":".join(str(float(x)) for x in ball))
         duration = params.get("duration", base.get("duration"))
         slope = params.get("slope", base.get("slope"))
         speed = params.get("speed", base.get("speed"))
@@ -204,7 +214,8 @@ class WalkTask:
             slope=None if slope is None else float(slope), terrain=terrain,
             posture_jitter=None if jitter is None else float(jitter),
             speed=None if speed is None else float(speed),
-            pushes=pushes or None, seed=int(seed), settings=list(sets.items()),
+            pushes=pushes or None, balls=balls or None, seed=int(seed),
+            settings=list(sets.items()),
             sole_spin=base.get("sole_spin"), schedule=[str(x) for x in base.get("at", [])],
             **{k: params.get(k, base.get(k)) for k in self.switches})
 

@@ -26,7 +26,7 @@ def _walk(speed_after, fall=None, duration=20.0):
 
 def test_a_walk_that_goes_on_is_walking_again():
     rec, facts = _walk(0.05)
-    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    out = push_outcome(rec, facts, [(5.0, 5.1)])
     assert out["upright_5s_after_push"] and out["walking_again"]
     assert out["distance_after_push_m"] == pytest.approx(0.05 * (19.99 - 5.1), abs=1e-3)
     assert out["push_phase"] == pytest.approx(1.0 / 1.0 * (5.0 - 3.0) / 1.0)
@@ -34,16 +34,49 @@ def test_a_walk_that_goes_on_is_walking_again():
 
 def test_standing_still_is_upright_but_not_walking_again():
     rec, facts = _walk(0.0)
-    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    out = push_outcome(rec, facts, [(5.0, 5.1)])
     assert out["upright_5s_after_push"] and not out["walking_again"]
     assert out["distance_after_push_m"] == pytest.approx(0.0, abs=1e-9)
 
 
 def test_a_fall_within_10s_is_not_walking_again_even_after_0_3m():
     rec, facts = _walk(0.1, fall=12.0)         # 0.3 m by 8.1 s, then falls
-    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    out = push_outcome(rec, facts, [(5.0, 5.1)])
     assert out["upright_5s_after_push"] and not out["walking_again"]
     assert out["distance_after_push_m"] == pytest.approx(0.1 * (12.0 - 5.1), abs=2e-3)
+    rec, facts = _walk(0.1, duration=12.0)      # 0.3 m, but the run ends before 15.1 s
+    assert not push_outcome(rec, facts, [(5.0, 5.1)])["walking_again"]
     rec, facts = _walk(0.1, fall=8.0)
-    out = push_outcome(rec, facts, [(34.0, 0.1, 5.0, 0.0)])
+    out = push_outcome(rec, facts, [(5.0, 5.1)])
     assert not out["upright_5s_after_push"] and not out["walking_again"]
+
+
+@pytest.mark.parametrize("text, needle", [("0.5:6.8", "MASS:SPEED:TIME"), ("0:6.8:9", "mass > 0"),
+                                          ("0.5:-1:9", "speed > 0"), ("0.5:6.8:-1", "time >= 0"),
+                                          ("a:b:c", "numbers"), ("0.5:6.8:9:nan", "finite")])
+def test_bad_balls_are_one_line(text, needle):
+    from mlmp_brian.errors import InputError
+    from mlmp_brian.perturbations import parse_ball
+    with pytest.raises(InputError, match=needle) as err:
+        parse_ball(text)
+    assert err.value.key == "--ball"
+
+
+def test_a_ball_is_thrown_and_reported(tmp_path):
+    """The paper's disturbance: a 0.5 kg ball at 6.8 m/s (3.4 N s, as 34 N x 0.1 s) from
+    behind hits the torso, and the summary says when and what it did."""
+    from mlmp_brian.experiments.walk import WalkOptions, run_walk
+    s = run_walk(WalkOptions(duration=3.0, balls=["0.5:6.8:2.5"], reflex=False, seed=0),
+                 tmp_path)
+    ball = s["ball"][0]
+    assert ball["momentum_ns"] == pytest.approx(3.4) and ball["arrives_s"] == pytest.approx(
+        2.5 + 0.4 / 6.8)
+    assert {"upright_5s_after_push", "walking_again", "distance_after_push_m",
+            "push_phase"} <= set(s)
+    import numpy as np
+    from mlmp_brian.recording import load
+    rec = load(tmp_path / "recording.npz")
+    hit = (rec["t"] > 2.55) & (rec["t"] < 2.65)
+    quiet = (rec["t"] > 2.2) & (rec["t"] < 2.5)
+    # the hit is a jolt the torso's accelerometer feels (forward, x)
+    assert np.abs(rec["accel"][hit, 0]).max() > 3 * np.abs(rec["accel"][quiet, 0]).max()

@@ -35,6 +35,12 @@ def register(subparsers):
                         help="a push of N newtons for DURATION s at TIME s; DIR deg of the "
                              "heading (0 from behind, 180 from the front, 90 towards the left); "
                              "repeatable; replaces the scenario's pushes")
+    parser.add_argument("--ball", action="append", default=None,
+                        metavar="MASS:SPEED:TIME[:DIR]",
+                        help="a ball of MASS kg thrown at SPEED m/s at the torso, released at "
+                             "TIME s 0.4 m away; DIR deg of the heading (0 from behind, the "
+                             "default); momentum MASS*SPEED N s (34 N x 0.1 s = 3.4: "
+                             "0.5:6.8:9); repeatable")
     parser.add_argument("--no-phase-resetting", dest="phase_resetting", action="store_false",
                         default=None, help="no phase resetting at foot landing (Sect. 4.3)")
     parser.add_argument("--phase-resetting", dest="phase_resetting", action="store_true",
@@ -86,7 +92,7 @@ def options_from(args):
         settings.append(tuple(item.split("=", 1)))
     return WalkOptions(scenario=args.scenario, duration=args.duration, slope=args.slope,
                        terrain=args.terrain, posture_jitter=args.posture_jitter,
-                       pushes=args.push, phase_resetting=args.phase_resetting,
+                       pushes=args.push, balls=args.ball, phase_resetting=args.phase_resetting,
                        reflex=args.reflex, descending=args.descending, speed=args.speed,
                        sole_spin=args.sole_spin, seed=args.seed, video=args.video,
                        network=args.network, settings=settings, schedule=list(args.at))

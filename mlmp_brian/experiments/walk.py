@@ -21,7 +21,7 @@ from pathlib import Path
 
 from mlmp_brian.errors import InputError
 from mlmp_brian.experiments.walk_metrics import (  # noqa: F401 (reached_end_at: API)
-    poincare_summary, push_outcome, reached_end_at)
+    disturbances, poincare_summary, push_outcome, reached_end_at)
 
 #: the fields ``mlmp walk`` prints as its one-line summary
 PRINTED = ("scenario", "status", "simulated_s", "fell", "fall_time_s", "distance_m",
@@ -49,6 +49,9 @@ class WalkOptions:
     pushes : list, optional
         Pushes replacing the scenario's: ``"N:DURATION:TIME[:DIR]"`` strings (N, s, s,
         deg of the heading, 0 from behind) or ``(force N, duration s, start s, dir deg)``.
+    balls : list, optional
+        Balls thrown at the torso: ``"MASS:SPEED:TIME[:DIR]"`` strings (kg, m/s, s, deg;
+        :func:`mlmp_brian.perturbations.parse_ball`) or such tuples.
     phase_resetting, reflex, descending : bool, optional
         Phase resetting at foot landing (Sect. 4.3), the recovery motor program
         (Sect. 5.3), the network's descending controller (slope and speed).
@@ -76,6 +79,7 @@ class WalkOptions:
     slope: float = None
     terrain: object = None
     pushes: list = None
+    balls: list = None
     phase_resetting: bool = None
     reflex: bool = None
     descending: bool = None
@@ -101,7 +105,7 @@ def _expand_settings(pairs, spec):
 
 def _override_scenario(sc, options):
     """Apply the options that replace a scenario's defaults (checked: InputError)."""
-    from mlmp_brian.perturbations import parse_push
+    from mlmp_brian.perturbations import parse_ball, parse_push
     if options.duration is not None:
         if not (math.isfinite(options.duration) and options.duration > 0):
             raise InputError(f"duration must be > 0 s, got {options.duration}", key="--duration")
@@ -131,6 +135,8 @@ def _override_scenario(sc, options):
         raise InputError(f"expected a torsional friction >= 0 m, got {spin}", key="--sole-spin")
     if options.pushes is not None:
         sc.pushes = [parse_push(p) if isinstance(p, str) else tuple(p) for p in options.pushes]
+    sc.balls = [parse_ball(b if isinstance(b, str) else ":".join(str(x) for x in b))
+                for b in options.balls or ()]
     if options.speed is not None and not (math.isfinite(options.speed) and options.speed > 0):
         raise InputError(f"expected a target speed > 0 m/s, got {options.speed}", key="--speed")
     for name in ("phase_resetting", "reflex", "descending"):
@@ -163,6 +169,7 @@ def prepare(options):
                          if not spec.descending else "--speed needs the descending controller "
                          "(drop --no-descending)", key="--speed")
     config = LoopConfig(duration=sc.duration, slope_deg=sc.slope_deg, pushes=list(sc.pushes),
+                        balls=list(sc.balls),
                         phase_resetting=sc.phase_resetting, reflex=sc.reflex,
                         descending=sc.descending, speed=options.speed,
                         schedule=schedule, seed=options.seed, sole_spin=options.sole_spin,
@@ -237,6 +244,7 @@ def simulate(spec, config, out_dir=None, video=False, label="walk", record_name=
 
 def summary_of(sc, config, facts, seed, settings):
     """The ``summary.json`` fields of one run, from its facts."""
+    from mlmp_brian.perturbations import ball_arrival_s
     from mlmp_brian.provenance import compiler, versions
     g = facts["gait"]
     failure = facts["failure"]
@@ -256,6 +264,9 @@ def summary_of(sc, config, facts, seed, settings):
         "sole_spin_m": facts["sole_spin_m"],
         "push": [{"force_n": f, "duration_s": d, "start_s": s, "direction_deg": a}
                  for f, d, s, a in config.pushes] or None,
+        "ball": [{"mass_kg": m, "speed_mps": v, "released_s": t, "direction_deg": a,
+                  "momentum_ns": m * v, "arrives_s": ball_arrival_s((m, v, t, a))}
+                 for m, v, t, a in config.balls] or None,
         "phase_resetting": config.phase_resetting,
         "reflex": config.reflex,
         "seed": seed,
@@ -308,8 +319,8 @@ def walk_run(sc, spec, config, settings, out=None, video=False, progress=None):
     summary = summary_of(sc, config, facts, config.seed, settings)
     if sc.poincare:
         summary["poincare"] = poincare_summary(rec, facts, out)
-    if config.pushes:
-        summary.update(push_outcome(rec, facts, config.pushes))
+    if config.pushes or config.balls:
+        summary.update(push_outcome(rec, facts, disturbances(config)))
         if out is not None and (facts["program_switched_at_s"] is not None or config.reflex):
             walk_plots.pattern_switch(rec, facts["program_switched_at_s"], out / "fig12.png",
                                       f"{sc.name}: motor program switch")

@@ -78,18 +78,27 @@ def gait_phase(t, landings):
     return (t - left[k]) / stride if stride > 0 else None
 
 
-def push_outcome(rec, facts, pushes):
-    """What a push did (the summary's fields of a pushed walk).
+def disturbances(config):
+    """(start s, end s) of every push and ball of a :class:`LoopConfig` (a ball acts
+    when it reaches the torso)."""
+    from mlmp_brian.perturbations import ball_arrival_s
+    out = [(s, s + d) for _, d, s, _ in config.pushes]
+    out += [(ball_arrival_s(b),) * 2 for b in config.balls]
+    return sorted(out)
 
-    ``upright_5s_after_push``: no fall up to 5 s after the last push's end (and the
+
+def push_outcome(rec, facts, windows):
+    """What the disturbances did (the summary's fields of a pushed walk).
+
+    ``windows``: (start s, end s) of each push or ball (:func:`disturbances`).
+    ``upright_5s_after_push``: no fall up to 5 s after the last one's end (and the
     run got there); ``walking_again``: the CoM at least :data:`AGAIN_DISTANCE_M`
-    further forward (+x) within :data:`AGAIN_WITHIN_S` of the push's end, without a
-    fall by then; ``distance_after_push_m``: the CoM's x at the end of the walk (or
-    at its fall) less at the push's end; ``push_phase``: :func:`gait_phase` at the
-    first push's start.
+    further forward (+x) within :data:`AGAIN_WITHIN_S` of that end, and no fall by
+    then (the run got there); ``distance_after_push_m``: the CoM's x at the end of the walk (or at its
+    fall) less at that end; ``push_phase``: :func:`gait_phase` at the first one's start.
     """
     import numpy as np
-    end = max(s + d for _, d, s, _ in pushes)
+    end = max(e for _, e in windows)
     t, x = np.asarray(rec["t"], float), np.asarray(rec["com"][:, 0], float)
     fell = facts["fall_time_s"]
     stop = len(t) if fell is None else int(np.searchsorted(t, fell))
@@ -97,6 +106,6 @@ def push_outcome(rec, facts, pushes):
     window = slice(k0, min(stop, int(np.searchsorted(t, end + AGAIN_WITHIN_S, "right"))))
     again = bool(stop > k0 and x[window].max() - x[k0] >= AGAIN_DISTANCE_M)
     return {"upright_5s_after_push": standing_after(facts, end + 5.0),
-            "walking_again": again and (fell is None or fell > end + AGAIN_WITHIN_S),
+            "walking_again": again and standing_after(facts, end + AGAIN_WITHIN_S),
             "distance_after_push_m": float(x[stop - 1] - x[k0]) if stop > k0 else 0.0,
-            "push_phase": gait_phase(min(s for _, _, s, _ in pushes), facts["landings"])}
+            "push_phase": gait_phase(min(s for s, _ in windows), facts["landings"])}
