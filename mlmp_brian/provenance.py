@@ -15,7 +15,27 @@ from importlib import metadata
 from pathlib import Path
 
 _PACKAGES = ("mlmp-brian", "brian2", "numpy", "scipy", "pybullet", "matplotlib",
-             "dask", "distributed")
+             "dask", "distributed", "gymnasium")
+
+
+def cpu():
+    """The processor a result was computed on: architecture, model name and the SIMD
+    extensions ``-march=native`` code may use (Linux ``/proc/cpuinfo``; elsewhere
+    only the architecture)."""
+    out = {"machine": platform.machine(), "model": None, "simd": None}
+    try:
+        text = Path("/proc/cpuinfo").read_text(encoding="utf-8", errors="replace")
+    except OSError:
+        return out
+    fields = {}
+    for line in text.splitlines():
+        if ":" in line:
+            k, v = (x.strip() for x in line.split(":", 1))
+            fields.setdefault(k, v)
+    out["model"] = fields.get("model name")
+    flags = set(fields.get("flags", "").split())
+    out["simd"] = sorted(f for f in flags if f.startswith(("sse", "avx", "fma")) or f == "ssse3")
+    return out
 
 
 def versions():
@@ -46,7 +66,7 @@ def compiler():
     except ImportError:  # pragma: no cover - brian2 is a dependency
         return None
     name, flags = get_compiler_and_args()
-    return {"target": str(prefs.codegen.target), "compiler": name,
+    return {"target": str(prefs.codegen.target), "compiler": name, "cpu": cpu(),
             "cc": sysconfig.get_config_var("CC"), "cflags": sysconfig.get_config_var("CFLAGS"),
             "extra_compile_args": list(flags),
             "extra_link_args": list(prefs.codegen.cpp.extra_link_args),

@@ -122,6 +122,8 @@ def test_walk_library_call_returns_the_summary_the_command_writes(tmp_path, caps
                                    "RAnklePitch.PF.theta_MLR": "0.05"}
     assert summary["simulated_s"] == pytest.approx(1.5, abs=0.02)
     assert "extra_compile_args" in summary["compiler"]   # the flags the code was built with
+    import platform
+    assert summary["compiler"]["cpu"]["machine"] == platform.machine()   # and on what
     assert sorted(p.name for p in (tmp_path / "lib").iterdir()) == \
         sorted(p.name for p in out.iterdir())
 
