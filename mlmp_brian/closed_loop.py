@@ -297,7 +297,7 @@ class ClosedLoop:
         self.sensor_map.step(s)
         if cfg.phase_resetting:
             self.phase_reset.step(s, t, self.pulses)
-        self.programs.step(s, t)
+        self.programs.step(s, t, None if self.descending is None else self.descending.slope)
         self.pulses.current(t, self.i_drive)
         self.recorder.record(s, targets, self.recorded, body.ground_slope_deg(s.com[0]))
         self._after_tick(s)

@@ -19,7 +19,7 @@ from mlmp_brian.validate import (check_keys, choice, flag, get_flag, get_number,
 
 _RESET_KEYS = {"amplitude", "duration", "start", "min_interval", "landing_left",
                "start_delay", "at_landing"}
-_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "sustained",
+_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope", "sustained",
                  "mirror_by_load", "pulse", "pulse_duration", "patterns", "joints"}
 
 
@@ -113,7 +113,8 @@ def read_program(raw, name, joints, models, src):
 
     Returns ``enabled``, ``trigger`` (a signal of :data:`~mlmp_brian.signals.TRIGGER_SIGNALS`),
     ``threshold`` (m/s^2 on the mean over ``window`` s), ``rise`` (m/s^2 within a tick, or
-    None), ``sustained`` (``{level, duration}`` or None), ``pulse`` and ``pulse_duration``
+    None), ``rise_max_slope`` (deg: the rise receptor is off while the descending
+    controller's slope estimate is steeper, or None), ``sustained`` (``{level, duration}`` or None), ``pulse`` and ``pulse_duration``
     (model units, s), ``patterns`` and ``joints`` (name -> (pattern, direction, PF
     parameters, SN parameters by role)); ``mirrored_joints`` is ``joints`` with left and
     right swapped when ``mirror_by_load`` (else None).
@@ -137,6 +138,13 @@ def read_program(raw, name, joints, models, src):
     rise = None
     if "rise" in raw:
         rise = get_number(raw, "rise", src, where, positive=True, unit="m/s^2")
+    rise_max_slope = None
+    if "rise_max_slope" in raw:
+        if rise is None:
+            raise InputError("rise_max_slope gates the rise receptor: it needs rise", src,
+                             f"{where}.rise_max_slope")
+        rise_max_slope = get_number(raw, "rise_max_slope", src, where, positive=True,
+                                    unit="deg")
     sustained = None
     if "sustained" in raw:     # the reading above `level` on every tick for `duration` s
         w = f"{where}.sustained"
@@ -155,7 +163,8 @@ def read_program(raw, name, joints, models, src):
     num = {k: get_number(raw, k, src, where, default=d) for k, d in
            (("threshold", 4.0), ("window", 0.1), ("pulse", 2.0), ("pulse_duration", 0.05))}
     return {"name": name, "enabled": enabled, "trigger": trigger,
-            "threshold": num["threshold"], "rise": rise, "sustained": sustained,
+            "threshold": num["threshold"], "rise": rise, "rise_max_slope": rise_max_slope,
+            "sustained": sustained,
             "mirrored_joints": mirrored, "window": num["window"], "pulse": num["pulse"],
             "pulse_duration": num["pulse_duration"], "patterns": patterns, "joints": settings}
 

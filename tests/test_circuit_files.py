@@ -35,6 +35,9 @@ CHANGED_FOR_ISSUE_20 = {
     "description": "a new description (the e5e3ad9 form has none)",
     "descending": "the [descending] table: the descending controller (new)",
     "startup.cells": "the ankle pitch out of the start-up ramp ([startup] joints, 479fd1d)",
+    "programs.recovery.rise_max_slope": "the recovery trigger's rise receptor off on slopes "
+                                        "(it fired on the steps' jolts there; "
+                                        "docs/lab-notes/2026-12-17-uphill.md)",
 }
 #: the same for nao_walking_paper against the e5e3ad9 nao_walking (renamed, no other change)
 CHANGED_FOR_THE_RENAME = {
@@ -88,8 +91,10 @@ def form(spec):
 
 def reference(name):
     """The reference circuit; its joints' ``extra`` (keys given in the file) as the
-    attributes they default to now."""
+    attributes they default to now, and its programs' ``rise_max_slope`` at its default."""
     ref = json.loads(json.dumps(REFERENCE[name]))
+    for program in ref["programs"].values():     # a key the format gained after e5e3ad9
+        program.setdefault("rise_max_slope", None)
     for j in ref["joints"]:
         extra = j.pop("extra")
         j.update(nao=extra.get("nao", [j["name"]]), side=extra.get("side"),
@@ -312,6 +317,9 @@ def test_a_child_overrides_one_side_and_may_remove_a_program(tmp_path):
     ("[joints.HipPitch.sensors]\nXX = { signal = 'angle:LElbow', kind = 'extension' }\n",
      "joints.LHipPitch.sensors.XX.signal", "LElbow"),
     ("[programs.p]\nremove = true\n", "programs.p.remove", "no programs entry"),
+    # the slope gate of a rise receptor the program does not have, a negative gate
+    ("[programs.p]\nrise_max_slope = 4.0\n", "programs.p.rise_max_slope", "needs rise"),
+    ("[programs.p]\nrise = 7.5\nrise_max_slope = -4.0\n", "programs.p.rise_max_slope", ""),
 ])
 def test_bad_input_is_one_error_naming_file_and_key(tmp_path, extra, key, words):
     write(tmp_path, HEAD + PAIR, "base.toml")

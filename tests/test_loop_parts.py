@@ -316,6 +316,26 @@ def test_rise_trigger_fires_on_a_jump_within_one_tick():
     assert fire_ticks(prog, [8.0, 8.0]) == []          # no rise on the first tick
 
 
+def test_the_slope_estimate_gates_the_rise_receptor_only():
+    """Steeper than ``rise_max_slope`` (either way) a jump does not switch, a sustained
+    push still does; without a slope estimate (no controller) the rise counts."""
+    gated = dict(PROGRAM, threshold=1e9, rise=3.0, rise_max_slope=4.0,
+                 sustained={"level": 2.0, "duration": 0.03})
+    jump = [reading(accel=np.array([a, 0.0, 9.8])) for a in (0.0, 5.0, 0.0, 0.0)]
+    held = [reading(accel=np.array([a, 0.0, 9.8])) for a in (0.0, 5.0, 5.0, 5.0)]
+
+    def switched(readings, slope):
+        sw = switch_setup(gated)[0]
+        return [k for k, s in enumerate(readings) if sw.step(s, QUIET_START + DT * (k + 1),
+                                                              slope)]
+    assert switched(jump, 3.9) == [1] and switched(jump, -4.0) == [1]
+    assert switched(jump, None) == [1]
+    assert switched(jump, 11.0) == [] and switched(jump, -8.0) == []
+    assert switched(held, 11.0) == [3]          # the sustained level is not gated
+    trig = Trigger(gated, DT)
+    assert [trig.step(v, rise_on=False) for v in (0.0, 5.0, 0.0)] == [False] * 3
+
+
 def test_sustained_trigger_needs_every_tick_above_its_level():
     prog = dict(PROGRAM, threshold=1e9, sustained={"level": 2.0, "duration": 0.03})
     assert fire_ticks(prog, [3, 3, 0, 3, 3, 3, 3]) == [5, 6]

@@ -7,6 +7,12 @@ it (:class:`Trigger`): the reading averaged over a window (foot impacts give
 spikes of tens of m/s^2 for one tick, a push a sustained force), a rise within
 one tick (the onset of a push, a phasic receptor), and a reading above a level
 on every tick of a short time (a sustained force; an impact lasts one tick).
+
+The rise receptor may be gated by the descending controller's slope estimate
+(``rise_max_slope``): on a slope a step's jolt rises as fast as a push's onset
+(docs/lab-notes/2026-12-17-uphill.md), so there only the window mean and the
+sustained level may switch, as the supraspinal level sets a reflex's gain by
+the task.
 """
 import numpy as np
 
@@ -48,11 +54,13 @@ class Trigger:
         self._above = 0            # consecutive ticks above the sustained level
         self._ticks = 0
 
-    def step(self, value):
-        """Take one tick's reading (m/s^2); returns whether any receptor fires."""
+    def step(self, value, rise_on=True):
+        """Take one tick's reading (m/s^2); returns whether any receptor fires
+        (the rise receptor only if ``rise_on``)."""
         self._window[self._ticks % len(self._window)] = value
         self.mean = float(self._window.mean())
-        rose = self.rise is not None and self._ticks > 0 and value - self._prev > self.rise
+        rose = (rise_on and self.rise is not None and self._ticks > 0
+                and value - self._prev > self.rise)
         self._prev = value
         held = False
         if self._sustain_ticks is not None:
@@ -100,13 +108,17 @@ class ProgramSwitch:
         self.switched_at = None
         self.mirrored = None
 
-    def step(self, sensors, t):
+    def step(self, sensors, t, slope=None):
         """Feed the trigger the tick's reading; switch if it fires (after the quiet
-        start, once).  Returns whether it switched."""
+        start, once).  ``slope``: the descending controller's slope estimate (deg),
+        None without one; steeper than the program's ``rise_max_slope``, the rise
+        receptor is off.  Returns whether it switched."""
         if self.program is None:
             return False
         value = SIGNALS[self.program["trigger"]].read(sensors, None)
-        fired = self.trigger.step(value)
+        gate = self.program.get("rise_max_slope")
+        fired = self.trigger.step(value, rise_on=gate is None or slope is None
+                                  or abs(slope) <= gate)
         if self.enabled and self.switched_at is None and t > QUIET_START and fired:
             self.switch(self.program, sensors, t)
             return True
