@@ -232,6 +232,27 @@ def test_best_toml_loads_as_the_base_with_the_overrides(tmp_path, base):
     assert _effective(load_network(path)) == _effective(load_network(base, overrides=values))
 
 
+def test_best_toml_writes_descending_values_and_map_points(tmp_path):
+    """A search of the descending controller's values (two points of one map, a point of
+    another, a scalar and an estimate key) writes a file that loads as the overrides."""
+    from mlmp_brian.tune.best_file import write_best
+    values = {"descending.controls.ankle_theta.slope.value.2": -0.7,
+              "descending.controls.ankle_theta.slope.value.0": 0.2,
+              "descending.controls.hip_swing.speed.factor.1": 0.8,
+              "descending.speed": 0.1, "descending.slope_estimate.time_constant": 0.4}
+    path = write_best(tmp_path / "best.toml", "nao_walking", values, ["a header"])
+    got = load_network(path).descending
+    want = load_network("nao_walking", overrides=values).descending
+    assert got["controls"]["ankle_theta"]["slope"]["value"].tolist() == [0.2, 0.0, -0.7]
+    assert got["controls"]["hip_swing"]["speed"]["factor"][1] == 0.8
+    for name, c in want["controls"].items():
+        for which in ("slope", "speed"):
+            if c[which] is not None:
+                for field, a in c[which].items():
+                    assert got["controls"][name][which][field].tolist() == a.tolist(), name
+    assert got["speed"] == 0.1 and got["estimate"]["time_constant"] == 0.4
+
+
 def set_keys_values(spec, key, value):
     return {k: value for k in set_keys(spec, key)}
 

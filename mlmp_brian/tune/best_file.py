@@ -6,7 +6,11 @@ Each searched key becomes the network-file entry that ``--set`` would change
 goes to its own table, ``[joints.NAME]``, or for a side of a mirrored pair to
 ``[joints.PAIR.left]`` / ``[joints.PAIR.right]``, as ``parameters.POP.param``,
 ``M`` or ``posture`` (with the base's ``range``, which ``--set posture`` keeps);
-a motor program's value to ``[programs.NAME.joints.JOINT.PF]`` or ``[....SN.ROLE]``.
+a motor program's value to ``[programs.NAME.joints.JOINT.PF]`` or ``[....SN.ROLE]``;
+a descending controller's value to ``[descending]`` or ``[descending.slope_estimate]``,
+and a point of a control's map (``descending.controls.NAME.MAP.FIELD.I``) as that whole
+map, ``[descending.controls.NAME] MAP = { at = [...], FIELD = [...] }`` with the base's
+other points (a file that extends another replaces an array whole).
 ``load_network(best.toml)`` equals ``load_network(base, overrides=values)``.
 """
 from pathlib import Path
@@ -31,11 +35,37 @@ def _joint_table(raw_joints, name):
     return (name,)
 
 
+def _array(values):
+    return "[" + ", ".join(repr(float(x)) for x in values) + "]"
+
+
+def _descending_entries(spec, values, out):
+    """The ``descending.*`` keys of ``values`` into ``out`` (see the module doc)."""
+    maps = {}
+    for key, v in values.items():
+        parts = key.split(".")
+        if parts[1] == "controls":           # descending.controls.NAME.MAP.FIELD.I
+            _, _, name, which, field, index = parts
+            m = maps.setdefault((name, which), {
+                f: [float(x) for x in a] for f, a in spec.descending["controls"][name][which]
+                .items()})
+            m[field][int(index)] = float(v)
+        else:                                # descending.KEY, descending.slope_estimate.KEY
+            out.setdefault(tuple(parts[:-1]), {})[parts[-1]] = repr(float(v))
+    for (name, which), m in maps.items():
+        text = ", ".join(f"{f} = {_array(a)}" for f, a in m.items())
+        out.setdefault(("descending", "controls", name), {})[which] = "{ " + text + " }"
+
+
 def entries(spec, raw_joints, values):
     """``{table path: {dotted key: TOML value text}}`` for expanded ``--set`` values."""
     out = {}
+    _descending_entries(spec, {k: v for k, v in values.items()
+                               if k.split(".")[0] == "descending"}, out)
     for key, v in values.items():
         parts = key.split(".")
+        if parts[0] == "descending":
+            continue
         if parts[0] == "programs":   # [programs.NAME.joints.JOINT.PF] / [....SN.ROLE]
             out.setdefault(tuple(parts[:-1]), {})[parts[-1]] = repr(float(v))
         elif len(parts) == 2 and parts[0] in POPULATIONS:
