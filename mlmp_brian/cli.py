@@ -44,6 +44,8 @@ def main(argv=None):
         parser.print_help()
         return 2
     try:
+        from mlmp_brian.engine import check_environment
+        check_environment()
         status = args.func(args)
     except InputError as exc:
         print(f"mlmp {args.command}: error: {exc}", file=sys.stderr)

@@ -46,3 +46,25 @@ def test_cli_lists_every_command():
     text = build_parser().format_help()
     for name in COMMANDS:           # module joint_program is the command joint-program
         assert name.replace("_", "-") in text
+
+
+def test_portable_flags_choose_their_own_flags_and_cache(tmp_path, monkeypatch):
+    """MLMP_BRIAN_FLAGS=portable: baseline x86-64 without fast-math, in a cache of its own
+    (Brian2's cache key does not include the flags); anything else is one clear error."""
+    import subprocess
+    import sys
+    code = ("from mlmp_brian import engine; engine.configure(); from brian2 import prefs; "
+            "print(prefs.codegen.cpp.extra_compile_args_gcc); "
+            "print(prefs.codegen.runtime.cython.cache_dir)")
+    env = dict(__import__("os").environ, MLMP_BRIAN_FLAGS="portable",
+               MLMP_BRIAN_CACHE=str(tmp_path / "c"))
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    assert "-march=x86-64" in out[0] and "-ffast-math" not in out[0]
+    assert out[1] == str(tmp_path / "c") + "-portable"
+    env["MLMP_BRIAN_FLAGS"] = "turbo"
+    res = subprocess.run([sys.executable, "-m", "mlmp_brian", "walk", "--duration", "0.1",
+                          "--out", str(tmp_path / "w")], env=env, capture_output=True,
+                         text=True)
+    assert res.returncode == 2 and "MLMP_BRIAN_FLAGS: unknown value 'turbo'" in res.stderr
+    assert len(res.stderr.strip().splitlines()) == 1, res.stderr     # before any import
