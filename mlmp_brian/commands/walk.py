@@ -16,14 +16,8 @@ from mlmp_brian.scenarios import SCENARIOS
 SCENARIO_NAMES = tuple(SCENARIOS)
 
 
-def register(subparsers):
-    parser = subparsers.add_parser(
-        "walk", help=f"walk the NAO with the MLMP-CPG in PyBullet ({', '.join(SCENARIO_NAMES)})",
-        description="Closed-loop walk of the simulated NAO driven by the MLMP-CPG. Without "
-                    "options: 20 s on flat ground.")
-    parser.add_argument("--scenario", default="flat", metavar="NAME",
-                        help=f"one of {', '.join(SCENARIO_NAMES)} (default flat)")
-    parser.add_argument("--duration", type=float, default=None, help="simulated time (s)")
+def _ground_and_disturbances(parser):
+    """--slope, --terrain, --push, --ball."""
     parser.add_argument("--slope", type=float, default=None, metavar="DEG",
                         help="ground slope (deg, positive uphill, negative downhill): one "
                              "infinite plane")
@@ -41,6 +35,10 @@ def register(subparsers):
                              "TIME s 0.4 m away; DIR deg of the heading (0 from behind, the "
                              "default); momentum MASS*SPEED N s (34 N x 0.1 s = 3.4: "
                              "0.5:6.8:9); repeatable")
+
+
+def _switches(parser):
+    """Phase resetting, the recovery program, the descending controller: on or off."""
     parser.add_argument("--no-phase-resetting", dest="phase_resetting", action="store_false",
                         default=None, help="no phase resetting at foot landing (Sect. 4.3)")
     parser.add_argument("--phase-resetting", dest="phase_resetting", action="store_true",
@@ -54,6 +52,18 @@ def register(subparsers):
                         "the descending controls stay the file's (and --at's)")
     parser.add_argument("--descending", dest="descending", action="store_true",
                         help="descending controller on (the default)")
+
+
+def register(subparsers):
+    parser = subparsers.add_parser(
+        "walk", help=f"walk the NAO with the MLMP-CPG in PyBullet ({', '.join(SCENARIO_NAMES)})",
+        description="Closed-loop walk of the simulated NAO driven by the MLMP-CPG. Without "
+                    "options: 20 s on flat ground.")
+    parser.add_argument("--scenario", default="flat", metavar="NAME",
+                        help=f"one of {', '.join(SCENARIO_NAMES)} (default flat)")
+    parser.add_argument("--duration", type=float, default=None, help="simulated time (s)")
+    _ground_and_disturbances(parser.add_argument_group("ground and disturbances"))
+    _switches(parser.add_argument_group("the loop's parts (each on by default)"))
     parser.add_argument("--speed", type=float, default=None, metavar="V",
                         help="target speed (m/s) the descending controller turns into "
                              "descending controls (default the network's [descending] speed)")
