@@ -66,8 +66,8 @@ def read_network(path, seen=()):
     if not isinstance(base, str):
         raise InputError("expected the name or path of a network file", path,
                          "network.extends")
-    base_path = Path(path).parent / base
-    if not base_path.suffix or not base_path.exists():
+    base_path = Path(path).parent / (base if base.endswith(".toml") else f"{base}.toml")
+    if not base_path.exists():          # next to the file first, then the shipped ones
         base_path = find_network(base)
     if not base_path.exists():
         raise InputError(f"network {base!r} not found (looked next to the file and among "

@@ -244,3 +244,20 @@ def test_walking_circuit_rate_neurons_are_silent_until_the_program_switches(tmp_
             n = sensors.index(f"{joint}:{role}")
             assert np.all(rho[before, n] < 1e-12)
             assert np.max(rho[after, n]) > 0.01       # reading the pitch rate
+
+
+def test_extends_by_name_finds_the_file_next_to_it_first(tmp_path):
+    """``extends = "NAME"`` looks for NAME.toml beside the file before the shipped networks
+    (the retired circuits extend each other by name in their lab-note folder)."""
+    from pathlib import Path
+
+    from mlmp_brian.network import load_network
+    from mlmp_brian.resources import networks_dir
+    text = (networks_dir() / "one_joint.toml").read_text()
+    (tmp_path / "nao_walking.toml").write_text(text)       # shadows a shipped name
+    (tmp_path / "child.toml").write_text('[network]\nname = "child"\nextends = "nao_walking"\n')
+    assert load_network(str(tmp_path / "child.toml")).joint_names == \
+        load_network("one_joint").joint_names
+    retired = (Path(__file__).resolve().parents[1] / "docs" / "lab-notes"
+               / "2026-12-17-retired-circuits" / "networks" / "nao_walking_push.toml")
+    assert load_network(str(retired)).name == "nao_walking_push"
