@@ -20,7 +20,7 @@ overhead per run, ``(workers * T_sweep - T_sequential) / N`` core-seconds: what
 the machinery costs on top of the work itself.
 
 The Brian2 code is compiled before timing (one untimed run here; the workers'
-caches under ``--cache-dir`` are warm after any earlier sweep, else the first
+cache is warm after any earlier run of the host, else the first
 run of each worker compiles and the overhead says so).
 """
 import argparse
@@ -32,7 +32,7 @@ import tempfile
 import time
 from pathlib import Path
 
-from mlmp_brian.sweep import default_cache_root, load_sweep, run_sweep
+from mlmp_brian.sweep import load_sweep, run_sweep
 from mlmp_brian.tasks import run_task
 
 
@@ -121,7 +121,7 @@ def parser():
     ap.add_argument("--workers", type=int, default=2)
     ap.add_argument("--duration", type=float, default=None,
                     help="model time per run in s (default 5 for walk, 30 for cell)")
-    ap.add_argument("--cache-dir", default=default_cache_root())
+    ap.add_argument("--cache-dir", default=None)
     ap.add_argument("--batch-vs-single", action="store_true",
                     help="cell task: time batch = 1 against the batched plan")
     ap.add_argument("--repeat", type=int, default=1, help="repeats of --batch-vs-single")

@@ -13,7 +13,7 @@ that is not a walk (wall time on one worker minus the walks' time inside the
 worker, which includes the cluster's start-up and the scheduling).
 
 The Brian2 code is compiled before timing: an untimed warm-up study of short
-walks on ``--workers`` workers fills every worker's cache under ``--cache-dir``.
+walks on ``--workers`` workers fills the workers' cache (the host's, or ``--cache-dir``).
 The load average is printed before and after: on a machine whose cores are busy
 with other work, the walks inside the workers slow down on the many-worker side
 (compare "walks per trial" of the two sides) and the ratio says so.
@@ -27,7 +27,6 @@ import tempfile
 import time
 from pathlib import Path
 
-from mlmp_brian.sweep import default_cache_root
 from mlmp_brian.tune import load_tune, run_tune
 
 TEXT = """
@@ -98,7 +97,7 @@ def main(argv=None):
     ap.add_argument("--seeds", type=int, default=2, help="walks per trial")
     ap.add_argument("--duration", type=float, default=4.0, help="s of model time per walk")
     ap.add_argument("--workers", type=int, default=2)
-    ap.add_argument("--cache-dir", default=default_cache_root())
+    ap.add_argument("--cache-dir", default=None)
     args = ap.parse_args(argv)
     work = Path(tempfile.mkdtemp(prefix="bench_tune_"))
     try:

@@ -367,7 +367,8 @@ class ClosedLoop:
 
         cdt = self.config.control_dt
 
-        @network_operation(dt=cdt * second, when="start", name="body_coupling")
+        # on the static layers' clock (the control tick's): one clock less to schedule
+        @network_operation(clock=self.cpg.static_clock, when="start", name="body_coupling")
         def coupling():
             if before_tick is None or before_tick():
                 self.tick()

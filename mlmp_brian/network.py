@@ -32,15 +32,21 @@ class CPG:
         ``(source, target)`` -> ``Synapses``.
     sensors : list of (joint index j, SensorSpec)
         One entry per SN neuron, in index order.
+    rg_clock, static_clock : brian2.Clock
+        The RG layer's clock and the static layers' (the same clock when both have
+        one dt).  Every object of the network runs on one of the two: Brian2's
+        scheduler compares every clock at every step, so one clock per object
+        would cost it ~10 us a step (15 clocks) for the same schedule.
     """
 
-    def __init__(self, spec, replicas, groups, synapses, sensors, objects):
+    def __init__(self, spec, replicas, groups, synapses, sensors, objects, clocks):
         self.spec = spec
         self.replicas = replicas
         self.groups = groups
         self.synapses = synapses
         self.sensors = sensors
         self.objects = objects
+        self.rg_clock, self.static_clock = clocks
         self.n_joints = len(spec.joints)
 
     def rg_index(self, joint, side, replica=0):
@@ -78,25 +84,30 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
     -------
     CPG
     """
+    from brian2 import Clock
     J = len(spec.joints)
     static_dt = spec.dt if static_dt is None else static_dt
+    rg_clock = Clock(spec.dt, name=f"{name}_rg_clock")
+    clocks = (rg_clock, rg_clock if static_dt == spec.dt
+              else Clock(static_dt, name=f"{name}_static_clock"))
     # one SN neuron per (joint, sensor), replicated
     sensors = [(r * J + k, s) for r in range(replicas) for k, j in enumerate(spec.joints)
                for s in j.sensors.values()]
-    groups = _groups(spec, replicas, sensors, static_dt, name)
+    groups = _groups(spec, replicas, sensors, clocks, name)
     conns = _connections(spec, replicas, sensors, open_loop)
-    synapses, counts = _synapses(spec, groups, conns, static_dt, name)
+    synapses, counts = _synapses(spec, groups, conns, clocks, name)
     for pop in ("PF", "MN"):
         if "n_in" in spec.models[pop].parameters:
             groups[pop].n_in = np.maximum(counts[pop], 1)
     objects = list(groups.values()) + list(synapses.values())
-    return CPG(spec, replicas, groups, synapses, sensors, objects)
+    return CPG(spec, replicas, groups, synapses, sensors, objects, clocks)
 
 
-def _groups(spec, replicas, sensors, static_dt, name):
+def _groups(spec, replicas, sensors, clocks, name):
     """One NeuronGroup per population, with the parameter values and postures set:
     the model file's defaults, then network-wide values, then per joint."""
     from brian2 import NeuronGroup
+    from mlmp_brian.stateupdater_cache import cached_method
 
     J = len(spec.joints)
     N = J * replicas
@@ -108,11 +119,11 @@ def _groups(spec, replicas, sensors, static_dt, name):
             extra.append("side : 1 (constant)  # +1 extensor cell, -1 flexor cell")
         if pop == "RG":
             extra.append("stim_channel : integer (constant)")
-        dt = spec.dt if pop == "RG" else static_dt
-        method = spec.method if pop == "RG" else "euler"
+        clock = clocks[0] if pop == "RG" else clocks[1]
+        method = cached_method(spec.method if pop == "RG" else "euler")
         try:
             g = NeuronGroup(sizes[pop], model.full_equations("\n".join(extra)), method=method,
-                            dt=dt, namespace={}, name=f"{name}_{pop.lower()}")
+                            clock=clock, namespace={}, name=f"{name}_{pop.lower()}")
         except Exception as exc:
             raise InputError(f"cannot build population {pop}: {_first_line(exc)}",
                              model.path, "[equations]") from None
@@ -174,7 +185,7 @@ def _connections(spec, replicas, sensors, open_loop):
     return conns
 
 
-def _synapses(spec, groups, conns, static_dt, name):
+def _synapses(spec, groups, conns, clocks, name):
     """One Synapses object per pair of populations; and per population the number of
     synapses onto each cell (eq. 12's n_in)."""
     from brian2 import Synapses
@@ -197,7 +208,7 @@ def _synapses(spec, groups, conns, static_dt, name):
             model = (f"w : 1 (constant)\nw_slow : 1 (constant)\n{port}_post = w * {out_var}_pre"
                      f" + w_slow * {src_model.slow_coupling}_pre : 1 (summed)")
         syn = Synapses(groups[sp], groups[tp], model=model,
-                       dt=spec.dt if tp == "RG" else static_dt, namespace={},
+                       clock=clocks[0] if tp == "RG" else clocks[1], namespace={},
                        name=f"{name}_{sp.lower()}_to_{tp.lower()}")
         syn.connect(i=ii, j=jj)
         syn.w = np.where(slow, 0.0, ww)

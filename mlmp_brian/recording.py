@@ -62,12 +62,16 @@ class Recorder:
         """Brian2 monitors of the subexpressions (PF, MN, SN rho) on the control clock.
 
         ``groups``: population name -> Brian2 group (``CPG.groups``)."""
-        from brian2 import StateMonitor, second
-        dt = self.control_dt * second
+        from brian2 import StateMonitor
+        from mlmp_brian.simulate import on_clock
+        dt = self.control_dt
         self._monitors = {
-            "PF": StateMonitor(groups["PF"], "PF", record=True, dt=dt, name="rec_pf"),
-            "MN": StateMonitor(groups["MN"], "MN", record=True, dt=dt, name="rec_mn"),
-            "SN_rho": StateMonitor(groups["SN"], "rho", record=True, dt=dt, name="rec_sn"),
+            "PF": StateMonitor(groups["PF"], "PF", record=True, **on_clock(groups["PF"], dt),
+                               name="rec_pf"),
+            "MN": StateMonitor(groups["MN"], "MN", record=True, **on_clock(groups["MN"], dt),
+                               name="rec_mn"),
+            "SN_rho": StateMonitor(groups["SN"], "rho", record=True,
+                                   **on_clock(groups["SN"], dt), name="rec_sn"),
         }
         return list(self._monitors.values())
 

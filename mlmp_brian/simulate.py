@@ -72,6 +72,16 @@ def antiphase_pulses(start=0.1, end=0.2, amplitude=1.0):
     return [Pulse(start, end, amplitude, 0), Pulse(start, end, -amplitude, 1)]
 
 
+def on_clock(group, dt):
+    """Keywords that put a new Brian2 object on ``group``'s clock if it runs at
+    ``dt`` (s), else on a clock of its own: Brian2's scheduler compares every
+    clock of a network at every step, so sharing one costs nothing."""
+    from brian2 import second
+    if group.clock.dt == dt * second:
+        return {"clock": group.clock}
+    return {"dt": dt * second}
+
+
 def attach_stimulus(group, pulses, duration, dt, channels=None, name="stimulus"):
     """Drive ``group.i_drive`` from pulses; returns the ``run_regularly`` object."""
     from brian2 import TimedArray, second
@@ -84,7 +94,7 @@ def attach_stimulus(group, pulses, duration, dt, channels=None, name="stimulus")
     group.stim_channel = channels
     # the group was built with an explicit namespace; the driver adds its one name
     group.namespace["stimulus"] = stim
-    return group.run_regularly("i_drive = stimulus(t, stim_channel)", dt=group.clock.dt,
+    return group.run_regularly("i_drive = stimulus(t, stim_channel)", clock=group.clock,
                                when="start", name=f"{group.name}_drive")
 
 
@@ -118,7 +128,7 @@ def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None
     ops = [attach_stimulus(rg, list(pulses), duration, dt, channels=channels)]
     ops.append(joint.run_regularly(
         "energy += (angle - angle_prev)**2 / dt\nangle_prev = angle",
-        dt=joint.clock.dt, when="end", name=f"{joint.name}_energy"))
+        clock=joint.clock, when="end", name=f"{joint.name}_energy"))
     monitors = {}
     for pop, var in record:
         g = cpg.groups.get(pop)
@@ -127,7 +137,7 @@ def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None
         if var not in g.variables:
             raise InputError(f"population {pop} has no variable {var!r}", "record")
         monitors[f"{pop}.{var}"] = StateMonitor(
-            g, var, record=True, dt=(record_dt or dt) * second,
+            g, var, record=True, **on_clock(g, record_dt or dt),
             name=f"mon_{pop.lower()}_{var}")
     net = Network(*cpg.objects, *ops, *monitors.values())
     joint.angle_prev = joint.posture[:]

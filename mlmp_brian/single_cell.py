@@ -47,7 +47,8 @@ def simulate_cell(params=None, duration=30.0, pulses=(), model="rowat_selverston
     """
     from brian2 import Network, NeuronGroup, StateMonitor, second
     from mlmp_brian import engine
-    from mlmp_brian.simulate import attach_stimulus
+    from mlmp_brian.simulate import attach_stimulus, on_clock
+    from mlmp_brian.stateupdater_cache import cached_method
     engine.configure()
     m = load_model(model)
     params = params or {}
@@ -55,7 +56,7 @@ def simulate_cell(params=None, duration=30.0, pulses=(), model="rowat_selverston
     scalars = cell_parameters(m, {k: v for k, v in params.items() if k not in arrays})
     try:
         g = NeuronGroup(n, m.full_equations("stim_channel : integer (constant)"),
-                        method=method, dt=dt * second, namespace={}, name="cell")
+                        method=cached_method(method), dt=dt * second, namespace={}, name="cell")
     except Exception as exc:
         raise InputError(f"cannot build the cell: {str(exc).strip().splitlines()[0]}",
                          m.path, "[equations]") from None
@@ -70,7 +71,7 @@ def simulate_cell(params=None, duration=30.0, pulses=(), model="rowat_selverston
         setattr(g, name, value if hasattr(value, "dim") else np.asarray(value))
     drive = attach_stimulus(g, list(pulses), duration, dt, channels=np.zeros(n, dtype=int))
     state = list(m.state) or [m.output]
-    mon = StateMonitor(g, state, record=True, dt=(record_dt or dt) * second, name="cell_mon")
+    mon = StateMonitor(g, state, record=True, **on_clock(g, record_dt or dt), name="cell_mon")
     net = Network(g, drive, mon)
     net.run(duration * second, namespace={})
     out = {"t": np.asarray(mon.t / second)}

@@ -17,5 +17,5 @@ from mlmp_brian.sweep_file import (Metric, Run, Sweep, check_sweep, find_sweep, 
                                    load_sweep, run_name, shipped_sweeps)
 from mlmp_brian.sweep_results import aggregate, plot_results, results_frame  # noqa: F401
 from mlmp_brian.sweep_run import (PrepareWorker, dashboard, dask_client,  # noqa: F401
-                                  default_cache_root, execute_run, finished, pending_runs,
-                                  record_failure, run_sweep)
+                                  execute_run, finished, pending_runs,
+                                  record_failure, run_sweep, worker_cache)

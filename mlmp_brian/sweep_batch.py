@@ -27,6 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from mlmp_brian.sweep_run import (_RESULT, _publish, _record, _worker_label, finished,
+                                  worker_cache,
                                   result_of, run_job, submit_runs)
 from mlmp_brian.tasks import get_task
 
@@ -136,7 +137,8 @@ def execute_chunk(chunk):
                 "reason": "the chunk's worker died running it"}
     (marker / "worker.pid").write_text(str(os.getpid()), encoding="utf-8")
     label = _worker_label()
-    engine.configure(cache_dir=str(Path(first["cache_root"]) / label))
+    cache = worker_cache(first["cache_root"])
+    engine.configure(cache_dir=None if cache is None else str(cache))
     done = len(records)
     try:
         if jobs:

@@ -112,7 +112,7 @@ def _in_child(job, tmp, cache):
     spec_path = tmp / "run.json"
     spec_path.write_text(json.dumps({k: job[k] for k in ("task", "base", "params", "seed")}
                                     | {"run_dir": str(tmp)}, default=str), encoding="utf-8")
-    env = dict(os.environ, MLMP_BRIAN_CACHE=str(cache))
+    env = dict(os.environ) if cache is None else dict(os.environ, MLMP_BRIAN_CACHE=str(cache))
     try:
         with open(tmp / "stderr.txt", "w", encoding="utf-8") as err:
             proc = subprocess.run([sys.executable, "-m", "mlmp_brian.tasks", str(spec_path)],
@@ -130,7 +130,7 @@ def _in_worker(job, tmp, cache):
     """One attempt inside this worker process: (status, reason, summary)."""
     from mlmp_brian import engine
     from mlmp_brian.tasks import run_task
-    engine.configure(cache_dir=str(cache))
+    engine.configure(cache_dir=None if cache is None else str(cache))
     try:
         return "done", None, run_task(job["task"], job["base"], job["params"], job["seed"], tmp,
                                       timeout_s=job["timeout_s"] or None)
@@ -169,7 +169,7 @@ def execute_run(job):
 
     ``job`` holds ``out``, ``name``, ``task``, ``base``, ``params``, ``seed``,
     ``metrics`` (list of [name, field, invert]), ``isolation``, ``timeout_s``,
-    ``retries`` and ``cache_root``; optionally ``folder`` (default ``runs``, the
+    ``retries`` and ``cache_root`` (:func:`worker_cache`); optionally ``folder`` (default ``runs``, the
     folder under ``out`` that holds the run folders).  The run writes into
     ``out/runs/.tmp-NAME-*`` and the folder is renamed to ``out/runs/NAME`` once
     its ``result.json`` is complete, failed runs included.
@@ -181,7 +181,7 @@ def execute_run(job):
     if done is not None:
         return done
     label = _worker_label()
-    cache = Path(job["cache_root"]) / label
+    cache = worker_cache(job["cache_root"])
     attempt = _in_child if job["isolation"] == "process" else _in_worker
     attempts = 0
     t0 = time.perf_counter()
@@ -227,10 +227,13 @@ def prepare_workers(client):
 
 # ---------------------------------------------------------------- the driver
 
-def default_cache_root():
-    """Root of the per-worker Brian2 caches (``~/.cache/mlmp-brian/sweep-workers``)."""
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return os.path.join(base, "mlmp-brian", "sweep-workers")
+def worker_cache(cache_root):
+    """The Brian2 cache of a worker on this host: ``cache_root/HOST`` (one per host, as a
+    shared file system's workers need), or None: the cache every other run of the host
+    uses (Brian2's, or ``MLMP_BRIAN_CACHE``), so code a walk or another sweep compiled
+    is not compiled again.  Workers of one host share it safely: Brian2 compiles each
+    module under a file lock."""
+    return None if cache_root is None else Path(cache_root) / socket.gethostname()
 
 
 @contextlib.contextmanager
@@ -327,7 +330,7 @@ def run_sweep(sweep, out, workers=None, scheduler=None, retries=1, retry_failed=
     log(f"sweep {sweep.name}: {len(sweep.runs)} runs, {stats['skipped']} finished before, "
         f"{len(todo)} to run")
     if todo:
-        cache_root = str(cache_root or default_cache_root())
+        cache_root = None if cache_root is None else str(cache_root)
         with dask_client(workers, scheduler, retries) as client:
             log(f"dask: {len(client.scheduler_info().get('workers', {}))} workers, "
                 f"dashboard: {dashboard(client)}")

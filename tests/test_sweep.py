@@ -19,9 +19,9 @@ import pytest
 
 from mlmp_brian import cli
 from mlmp_brian.errors import InputError
-from mlmp_brian.sweep import default_cache_root, load_sweep, run_sweep, shipped_sweeps
+from mlmp_brian.sweep import load_sweep, run_sweep, shipped_sweeps
 
-CACHE = os.environ.get("MLMP_TEST_SWEEP_CACHE", default_cache_root())
+CACHE = os.environ.get("MLMP_TEST_SWEEP_CACHE")     # None: the host's cache
 
 
 def _write(tmp_path, text, name="s.toml"):

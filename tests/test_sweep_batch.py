@@ -16,12 +16,12 @@ import pytest
 
 from mlmp_brian.errors import InputError
 from mlmp_brian.network import load_network
-from mlmp_brian.sweep import default_cache_root, load_sweep, run_sweep
+from mlmp_brian.sweep import load_sweep, run_sweep
 from mlmp_brian.sweep_batch import chunk_size, plan
 from mlmp_brian.tasks import CellTask, NetworkTask, run_task
 from test_sweep import _cell_sweep, _write, sweep_beside_cluster   # tests/test_sweep.py's
 
-CACHE = os.environ.get("MLMP_TEST_SWEEP_CACHE", default_cache_root())
+CACHE = os.environ.get("MLMP_TEST_SWEEP_CACHE")     # None: the host's cache
 TOL = 1e-9
 
 

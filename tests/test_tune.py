@@ -366,9 +366,8 @@ def test_killing_a_worker_mid_trial_loses_no_trial(tmp_path):
     redoes no finished walk."""
     from distributed import Client, LocalCluster
 
-    from mlmp_brian.sweep import default_cache_root
     from mlmp_brian.tune import run_tune
-    cache = os.environ.get("MLMP_TEST_SWEEP_CACHE", default_cache_root())
+    cache = os.environ.get("MLMP_TEST_SWEEP_CACHE")
     tune = load_tune(_write(tmp_path, GOOD.replace("seeds = [0]", "seeds = [0, 1]")))
     check_tune(tune)     # Brian2 is imported in the main thread (its signal handler)
     out = tmp_path / "out"

@@ -33,8 +33,8 @@ def register(sub):
     p.add_argument("--retry-failed", action="store_true",
                    help="run again the runs recorded as failed by an earlier sweep")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
-                   help="root of the per-worker Brian2 caches (default "
-                        "~/.cache/mlmp-brian/sweep-workers)")
+                   help="compile the workers' Brian2 code into DIR/HOST, one cache per "
+                        "host (default: the host's usual cache, shared with mlmp walk)")
     p.add_argument("--check", action="store_true",
                    help="only validate the file and print the number of runs")
     p.set_defaults(func=run)

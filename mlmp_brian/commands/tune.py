@@ -44,8 +44,8 @@ def register(sub):
     p.add_argument("--retries", type=int, default=1, metavar="K",
                    help="extra attempts of a walk whose worker died (default 1)")
     p.add_argument("--cache-dir", default=None, metavar="DIR",
-                   help="root of the per-worker Brian2 caches (default "
-                        "~/.cache/mlmp-brian/sweep-workers)")
+                   help="compile the workers' Brian2 code into DIR/HOST, one cache per "
+                        "host (default: the host's usual cache, shared with mlmp walk)")
     p.add_argument("--check", action="store_true",
                    help="only validate the file (keys, bounds, --set keys, metrics); runs "
                         "nothing, creates nothing")

@@ -107,14 +107,14 @@ def run_tune(tune, out, workers=None, scheduler=None, storage=None, trials=None,
     """
     from mlmp_brian.progress import bar
     from mlmp_brian.provenance import output_folder, provenance
-    from mlmp_brian.sweep_run import dask_client, default_cache_root, prepare_workers
+    from mlmp_brian.sweep_run import dask_client, prepare_workers
     expanded = check_tune(tune)        # before anything is created
     x0, x0_from = initial_point(tune)
     out = Path(output_folder(out)).resolve()
     budget = int(trials or tune.trials)
     url = storage or default_storage(out)
     study = open_study(tune, url, x0)
-    cache_root = str(cache_root or default_cache_root())
+    cache_root = None if cache_root is None else str(cache_root)
     t0 = time.perf_counter()
     done_before = sum(t.state.name in ("COMPLETE", "FAIL") for t in study.get_trials())
     walks = sum(len(w.seeds) for w in tune.walks)

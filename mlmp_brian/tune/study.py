@@ -116,7 +116,7 @@ def walk_jobs(tune, expanded, trial, out, retries, cache_root):
                          "name": walk.run_name(seed), "task": "walk", "base": walk.base,
                          "params": params, "seed": int(seed), "metrics": metrics,
                          "isolation": tune.isolation, "timeout_s": tune.timeout_s,
-                         "retries": int(retries), "cache_root": str(cache_root),
+                         "retries": int(retries), "cache_root": cache_root,
                          "trial": trial.number, "duration": walk.duration})
     return jobs
 
