@@ -54,7 +54,7 @@ def _column(model, key, values):
     return Quantity(column, dim=dim) if not dim.is_dimensionless else column
 
 
-def cell_batch(settings, fixed, params_list, seed):
+def cell_batch(settings, fixed, params_list, seed, every=1):
     """One cell per run in one group.
 
     Parameters
@@ -67,6 +67,8 @@ def cell_batch(settings, fixed, params_list, seed):
     params_list : list of dict
         Each run's swept values (the same names in every run).
     seed : int
+    every : int
+        ``trace.csv`` takes every ``every``-th sample (``[base] trace_dt``).
 
     Returns
     -------
@@ -81,8 +83,8 @@ def cell_batch(settings, fixed, params_list, seed):
     columns = {key: _column(model, key, [p[key] for p in params_list])
                for key in params_list[0]}
     trace = simulate_cell(dict(fixed, **columns), n=len(params_list), **settings)
-    times = trace_times(trace["t"])
-    return lambda k, run_dir: cell_outputs(trace, k, run_dir, times)
+    times = trace_times(trace["t"][::every])
+    return lambda k, run_dir: cell_outputs(trace, k, run_dir, times, every)
 
 
 def _replica_key(spec, key):

@@ -42,7 +42,7 @@ class CellTask:
     """One rhythm-generator cell (``mlmp cell``); swept names are model parameters."""
 
     name = "cell"
-    base_keys = {"model", "duration", "dt", "method", "pulses", "params"}
+    base_keys = {"model", "duration", "dt", "method", "pulses", "params", "trace_dt"}
     isolation = "worker"
 
     def check_base(self, base, source):
@@ -51,6 +51,7 @@ class CellTask:
         check_keys(base, self.base_keys, source, "base")
         number(base.get("duration", 30.0), source, "base.duration", positive=True)
         number(base.get("dt", 0.001), source, "base.dt", positive=True)
+        self.trace_every(base, source)
         if base.get("method", "rk4") not in ("rk4", "euler", "rk2", "heun"):
             raise InputError("expected rk4, euler, rk2 or heun", source, "base.method")
         _pulses(base.get("pulses", ["1.0:1.08:1.0"]), source, "base.pulses")
@@ -81,6 +82,19 @@ class CellTask:
                 "model": base.get("model", "rowat_selverston"),
                 "dt": float(base.get("dt", 0.001)), "method": base.get("method", "rk4")}
 
+    @staticmethod
+    def trace_every(base, source="base"):
+        """Every how many integration steps ``trace.csv`` takes a row: ``[base]
+        trace_dt`` (s, a whole multiple of ``dt``; default ``dt``, every step).  The
+        summary is computed from every step either way."""
+        dt = float(base.get("dt", 0.001))
+        trace_dt = number(base.get("trace_dt", dt), source, "base.trace_dt", positive=True)
+        every = round(trace_dt / dt)
+        if every < 1 or abs(every * dt - trace_dt) > 1e-9 * max(trace_dt, 1.0):
+            raise InputError(f"expected a whole multiple of base.dt ({dt:g} s), got "
+                             f"{trace_dt!r}", source, "base.trace_dt")
+        return every
+
     def run(self, base, params, seed, run_dir, timeout_s=None):
         """One cell run into ``run_dir`` (``timeout_s``: only a child process can be
         stopped, see the sweep's ``isolation``)."""
@@ -88,7 +102,7 @@ class CellTask:
         from mlmp_brian.single_cell import simulate_cell
         brian_seed(seed)
         trace = simulate_cell(dict(base.get("params", {}), **params), **self.settings(base))
-        return cell_outputs(trace, 0, run_dir)
+        return cell_outputs(trace, 0, run_dir, every=self.trace_every(base))
 
     def batchable(self, base, keys):
         """Whether runs sweeping ``keys`` can share one group of cells (see
@@ -100,18 +114,22 @@ class CellTask:
         """Simulate one cell per run in one group; returns ``write(k, run_dir) ->
         summary`` for run ``k``."""
         from mlmp_brian.task_batch import cell_batch
-        return cell_batch(self.settings(base), base.get("params", {}), params_list, seed)
+        return cell_batch(self.settings(base), base.get("params", {}), params_list, seed,
+                          every=self.trace_every(base))
 
 
-def cell_outputs(trace, k, run_dir, times=None):
-    """Write cell ``k`` of a trace as ``run_dir/trace.csv`` (``times``: the time column's
-    text, :func:`~mlmp_brian.single_cell.trace_times`); return its summary."""
+def cell_outputs(trace, k, run_dir, times=None, every=1):
+    """Write cell ``k`` of a trace as ``run_dir/trace.csv``, every ``every``-th sample
+    (``times``: the written time column's text,
+    :func:`~mlmp_brian.single_cell.trace_times`); return its summary (from every
+    sample)."""
     from mlmp_brian.single_cell import summarize, write_trace
     m = trace["model"]
     one = {"t": trace["t"], "model": m}
     for v in list(m.state) or [m.output]:
         one[v] = trace[v][:, k:k + 1]
-    write_trace(one, Path(run_dir) / "trace.csv", times)
+    write_trace({key: a[::every] if key != "model" else a for key, a in one.items()},
+                Path(run_dir) / "trace.csv", times)
     return summarize(one, m.output)
 
 

@@ -69,6 +69,30 @@ def test_cell_batch_equals_single_runs(tmp_path):
     assert len({s["period_s"] for s in summaries}) > 2   # the runs differ
 
 
+def test_a_coarser_trace_keeps_the_rows_and_the_summary(tmp_path):
+    """``trace_dt``: trace.csv takes every 10th row of the full trace, the summary is
+    the full trace's; batched and single runs alike; a trace_dt that is no multiple of
+    dt is one error naming the key."""
+    import numpy as np
+    from mlmp_brian.errors import InputError
+    full = {"duration": 6.0, "pulses": ["1.0:1.08:1.0"]}
+    coarse = dict(full, trace_dt=0.01)
+    params = {"sigma_s": 4.6}
+    rows = {}
+    for name, base in (("full", full), ("coarse", coarse)):
+        (tmp_path / name).mkdir()
+        rows[name] = run_task("cell", base, params, 0, tmp_path / name)
+    a = np.loadtxt(tmp_path / "full" / "trace.csv", delimiter=",", skiprows=1)
+    b = np.loadtxt(tmp_path / "coarse" / "trace.csv", delimiter=",", skiprows=1)
+    assert len(a) == 6000 and len(b) == 600
+    np.testing.assert_array_equal(b, a[::10])
+    assert rows["full"] == rows["coarse"]
+    _batch_against_single(CellTask(), coarse, [params, {"sigma_s": 2.0}], 0, tmp_path)
+    for bad in (0.0105, 0.0005, "10 ms"):
+        with pytest.raises(InputError, match="base.trace_dt"):
+            CellTask().check_base(dict(full, trace_dt=bad), "s.toml")
+
+
 def test_network_batch_equals_single_runs(tmp_path):
     """Replicas of a six-joint circuit with a network-wide and a per-joint swept
     parameter against single builds: same energies, periods, amplitudes and angles."""
