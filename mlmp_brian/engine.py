@@ -26,6 +26,19 @@ PORTABLE_FLAGS = ["-w", "-O3", "-march=x86-64", "-mtune=generic", "-fno-fast-mat
 FLAG_SETS = ("native", "portable")
 
 
+def cache_dir():
+    """The Brian2 cache directory this process uses: the one :func:`configure` set, else
+    the one it would set from ``MLMP_BRIAN_CACHE``, else Brian2's default (the caches
+    of :mod:`mlmp_brian.fastmap_cache` and :mod:`mlmp_brian.stateupdater_cache` live
+    in it, also in a process that built a network without calling :func:`configure`)."""
+    from brian2 import prefs
+    chosen = prefs.codegen.runtime.cython.cache_dir or os.environ.get("MLMP_BRIAN_CACHE")
+    if not chosen:
+        from brian2.codegen.runtime.cython_rt.extension_manager import get_cython_cache_dir
+        chosen = get_cython_cache_dir()
+    return os.path.expanduser(chosen)
+
+
 def check_environment():
     """InputError if ``MLMP_BRIAN_TARGET`` or ``MLMP_BRIAN_FLAGS`` has an unknown value
     (checked by the ``mlmp`` command before anything is imported or run)."""

@@ -35,10 +35,8 @@ def _normalised(text):
 
 def cache_root():
     """Directory of the cached binaries (created on first store)."""
-    from brian2 import prefs
-    from brian2.codegen.runtime.cython_rt.extension_manager import get_cython_cache_dir
-    base = prefs.codegen.runtime.cython.cache_dir or get_cython_cache_dir()
-    return Path(os.path.expanduser(base)) / "mlmp_standalone"
+    from mlmp_brian.engine import cache_dir
+    return Path(cache_dir()) / "mlmp_standalone"
 
 
 def _compiler_version():

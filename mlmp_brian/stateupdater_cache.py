@@ -22,9 +22,8 @@ from mlmp_brian.provenance import atomic_path
 
 def cache_dir():
     """Where the derived code goes."""
-    from brian2 import prefs
-    root = prefs.codegen.runtime.cython.cache_dir or Path.home() / ".cython" / "brian_extensions"
-    return Path(root) / "stateupdaters"
+    from mlmp_brian import engine
+    return Path(engine.cache_dir()) / "stateupdaters"
 
 
 def _variable_facts(eqs, variables):

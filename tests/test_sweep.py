@@ -1,8 +1,8 @@
 """Sweeps on a real local Dask cluster (two worker processes), with the fast 'cell' task.
 
-The per-worker Brian2 caches live under the default cache root (or
-``MLMP_TEST_SWEEP_CACHE``) so that the Cython code is compiled once per
-machine, not once per test.
+The workers compile into the host's usual Brian2 cache, the one the tests' own
+process uses (or into ``MLMP_TEST_SWEEP_CACHE/HOST``), so that the Cython code is
+compiled once per machine, not once per test.
 """
 import contextlib
 import json
@@ -205,7 +205,7 @@ def test_crashed_process_recorded_failed(tmp_path):
 
 def _sweep_cmd(path, out):
     return [sys.executable, "-m", "mlmp_brian", "sweep", str(path), "--out", str(out),
-            "--workers", "2", "--cache-dir", CACHE]
+            "--workers", "2"] + ([] if CACHE is None else ["--cache-dir", CACHE])
 
 
 def test_interrupt_then_rerun_finishes_only_the_rest(tmp_path):

@@ -2,7 +2,7 @@
 gives; a chunk that dies fails only its runs, which are retried singly; resume.
 
 The Dask tests use a real local cluster of two worker processes and the per-worker
-caches of tests/test_sweep.py (``MLMP_TEST_SWEEP_CACHE`` or the default root).
+cache of tests/test_sweep.py (the host's, or ``MLMP_TEST_SWEEP_CACHE``).
 """
 import json
 import math
