@@ -481,3 +481,16 @@ def test_a_tune_file_searches_the_recovery_program(tmp_path):
     assert "programs.recovery.joints.LHipPitch.PF.alpha_MLR" in keys
     assert {"programs.recovery.joints.LAnklePitch.SN.VF.alpha",
             "programs.recovery.joints.RAnklePitch.SN.VF.alpha"} <= keys
+
+
+RETIRED = Path(__file__).resolve().parents[1] / "docs" / "lab-notes" / \
+    "2026-12-17-retired-circuits" / "networks" / "tunes"
+
+
+@pytest.mark.parametrize("name", sorted(p.stem for p in RETIRED.glob("*.toml")))
+def test_the_retired_circuits_searches_still_check(name):
+    """Every search ships: the retired circuits' tune files find their circuits in the
+    record's own networks/ folder (the tune file's parent) and pass the check."""
+    tune = load_tune(RETIRED / f"{name}.toml")
+    check_tune(tune)
+    assert Path(tune.base).parent == RETIRED.parent

@@ -109,15 +109,19 @@ class Tune:
 
 
 def resolve_network(name, tune_path):
-    """A network named in a tune file: a path relative to the file, else a shipped name."""
+    """A network named in a tune file: a path relative to the file, else a shipped name,
+    else ``NAME.toml`` in the tune file's parent folder (the ``networks/tunes/`` layout
+    copied elsewhere, as the retired circuits' records are)."""
     from mlmp_brian.resources import find_network, networks_dir
     near = Path(tune_path).parent / name
     if near.is_file():
         return str(near.resolve())
     found = find_network(name)
-    if not found.is_file():
-        return None
-    return name if found.resolve().parent == networks_dir().resolve() else str(found.resolve())
+    if found.is_file():
+        return name if found.resolve().parent == networks_dir().resolve() \
+            else str(found.resolve())
+    beside = Path(tune_path).parent.parent / f"{name}.toml"
+    return str(beside.resolve()) if beside.is_file() else None
 
 
 def _parameter(key, spec, src):
@@ -246,8 +250,9 @@ def load_tune(path):
         raise InputError("expected a network file or shipped name", src, "tune.network")
     base = resolve_network(head["network"], src)
     if base is None:
-        raise InputError(f"no network file {head['network']!r} (looked next to the tune file "
-                         "and among the shipped networks)", src, "tune.network")
+        raise InputError(f"no network file {head['network']!r} (looked beside the tune "
+                         "file, among the shipped networks and in the tune file's parent "
+                         "folder)", src, "tune.network")
     sampler = choice(head.get("sampler", "cmaes"), SAMPLERS, src, "tune.sampler")
     trials = number(head.get("trials", 24), src, "tune.trials", integer=True, minimum=1)
     population = number(head.get("population", 4), src, "tune.population", integer=True,
