@@ -64,15 +64,11 @@ class Recorder:
         ``groups``: population name -> Brian2 group (``CPG.groups``)."""
         from brian2 import StateMonitor
         from mlmp_brian.simulate import on_clock
-        dt = self.control_dt
         self._monitors = {
-            "PF": StateMonitor(groups["PF"], "PF", record=True, **on_clock(groups["PF"], dt),
-                               name="rec_pf"),
-            "MN": StateMonitor(groups["MN"], "MN", record=True, **on_clock(groups["MN"], dt),
-                               name="rec_mn"),
-            "SN_rho": StateMonitor(groups["SN"], "rho", record=True,
-                                   **on_clock(groups["SN"], dt), name="rec_sn"),
-        }
+            key: StateMonitor(groups[pop], var, record=True,
+                              **on_clock(groups[pop], self.control_dt), name=name)
+            for key, pop, var, name in (("PF", "PF", "PF", "rec_pf"), ("MN", "MN", "MN", "rec_mn"),
+                                        ("SN_rho", "SN", "rho", "rec_sn"))}
         return list(self._monitors.values())
 
     def record(self, sensors, targets, network, true_slope_deg=np.nan):

@@ -52,18 +52,14 @@ def cache_key(method_name, eqs, variables, method_options):
     return hashlib.sha256(text.encode()).hexdigest()[:32]
 
 
-def _registered(name):
-    from brian2.stateupdaters.base import StateUpdateMethod
-    return StateUpdateMethod.stateupdaters[name]
-
-
 class CachedMethod:
     """A Brian2 state-updater method (``NeuronGroup(method=...)``) whose derived code
     is cached on disk; ``name`` is a registered method (``"rk4"``, ``"euler"``...)."""
 
     def __init__(self, name):
+        from brian2.stateupdaters.base import StateUpdateMethod
         self.name = name
-        self.method = _registered(name)
+        self.method = StateUpdateMethod.stateupdaters[name]
 
     def __repr__(self):
         return self.name

@@ -27,8 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from mlmp_brian.sweep_run import (_RESULT, _publish, _record, _worker_label, finished,
-                                  worker_cache,
-                                  result_of, run_job, submit_runs)
+                                  result_of, run_job, submit_runs, worker_cache)
 from mlmp_brian.tasks import get_task
 
 #: the planner's chunks when the sweep file gives no ``batch``: at least
