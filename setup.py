@@ -69,5 +69,5 @@ setup(
         # the tests check the environment too (gymnasium's check_env in the default run)
         "test": ["pytest>=8,<10", "hypothesis>=6.100,<7", GYMNASIUM],
     },
-    entry_points={"console_scripts": ["mlmp = mlmp_brian.cli:main"]},
+    entry_points={"console_scripts": ["mlmp = mlmp_brian.cli:entry"]},
 )

@@ -1,21 +1,25 @@
-"""A walk compiled for the native CPU against one compiled for baseline x86-64 (issue 21).
+"""Does a walk's summary depend on the CPU?  The builds of one walk (issue 21).
 
-Brian2 builds its Cython code with ``-march=native -ffast-math`` by default, so
-the arithmetic, and a chaotic walk's fate, can differ between CPUs.
-``MLMP_BRIAN_FLAGS=portable`` (:data:`mlmp_brian.engine.PORTABLE_FLAGS`:
-``-march=x86-64 -fno-fast-math -ffp-contract=off``) builds for any x86-64.  This
-runs the same ``mlmp walk`` (``--duration`` s, seed ``--seed``) in child processes:
+The closed loop is chaotic in the last bits, so a walk's fate follows its
+arithmetic.  By default the ``mlmp`` command builds portable code
+(:data:`mlmp_brian.engine.PORTABLE_FLAGS`: ``-march=x86-64 -fno-fast-math
+-ffp-contract=off``) and pins the libraries' run-time CPU dispatch, glibc's libm and
+NumPy's SIMD loops, to their baseline code (:mod:`mlmp_brian.cpu_pin`).  This runs
+the same ``mlmp walk`` (``--duration`` s, seed ``--seed``) in child processes, as:
 
-- ``native``: the default flags;
-- ``portable``: the portable flags;
-- ``portable+nosimd``: the portable flags with NumPy's SIMD dispatch restricted
-  (``NPY_DISABLE_CPU_FEATURES``: every extension NumPy dispatches to beyond its
-  baseline SSE3 switched off), standing in for an older CPU,
+- ``portable``: the default, what any x86-64 CPU computes;
+- ``portable, native code``: Brian2's code built for this CPU's own extensions
+  (``-march=native``) with the portable IEEE arithmetic, pinned: one machine standing
+  in for a CPU with other extensions, as far as the compiled code goes;
+- ``portable, unpinned``: the portable code with the libraries left to pick their
+  variants for this CPU (what the package did before the pin);
+- ``native (Brian2's flags)``: ``MLMP_BRIAN_FLAGS=native``, Brian2's
+  ``-march=native -ffast-math``, unpinned,
 
 each into its own fresh compiled-code cache, first once to compile (not timed),
 then ``--repeat`` times, alternating.  It prints each run's real-time factor, the
-ratio of the medians against ``native``, and whether the summaries (without the
-wall-clock fields and the compiler record) are equal between the builds.
+ratio of the medians against ``portable``, and whether each summary (without the
+wall-clock fields and the build record) equals the portable one.
 
 Run: ``python benchmarks/bench_compiler_flags.py [--duration 20] [--repeat 2]``.
 """
@@ -28,24 +32,40 @@ import sys
 import tempfile
 from pathlib import Path
 
-
-
-def npy_off():
-    """NumPy's dispatched SIMD extensions this CPU has (switched off for "nosimd"; the
-    baseline ones cannot be)."""
-    from numpy._core._multiarray_umath import __cpu_dispatch__, __cpu_features__
-    return " ".join(f for f in __cpu_dispatch__ if __cpu_features__.get(f))
+from mlmp_brian.cpu_pin import PIN_VAR, pinned_environment
+from mlmp_brian.engine import PORTABLE_FLAGS
 
 #: summary fields that differ between any two runs (clock, build record)
 CLOCK = {"wall_s", "real_time_factor", "compiler", "versions"}
+#: a child that runs ``mlmp`` with the portable flag set replaced by FLAGS (argv[1])
+CHILD = ("import json, sys; from mlmp_brian import engine; "
+         "engine.PORTABLE_FLAGS[:] = json.loads(sys.argv[1]); "
+         "from mlmp_brian.cli import main; sys.exit(main(sys.argv[2:]))")
 
 
-def walk(flags, env_extra, cache, out, duration, seed):
-    env = dict(os.environ, MLMP_BRIAN_FLAGS=flags, MLMP_BRIAN_CACHE=cache, CI="true",
-               **env_extra)
-    subprocess.run([sys.executable, "-m", "mlmp_brian", "walk", "--duration", str(duration),
-                    "--seed", str(seed), "--out", out], env=env, check=True,
-                   stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+def builds():
+    """name -> (MLMP_BRIAN_FLAGS, pinned, flags replacing the portable ones or None)"""
+    plain = [f for f in PORTABLE_FLAGS if not f.startswith(("-march", "-mtune"))]
+    return {
+        "portable": ("portable", True, None),
+        "portable, native code": ("portable", True, plain[:2] + ["-march=native"] + plain[2:]),
+        "portable, unpinned": ("portable", False, None),
+        "native (Brian2's flags)": ("native", False, None),
+    }
+
+
+def walk(build, cache, out, duration, seed):
+    flags, pinned, replace = build
+    env = dict(os.environ, MLMP_BRIAN_FLAGS=flags, MLMP_BRIAN_CACHE=cache, CI="true")
+    for name in (PIN_VAR, "NPY_DISABLE_CPU_FEATURES", "GLIBC_TUNABLES"):
+        env.pop(name, None)
+    # pinned: the variables the command sets itself; unpinned: marked so it does not
+    env = pinned_environment(env) if pinned else dict(env, **{PIN_VAR: "0"})
+    args = ["walk", "--duration", str(duration), "--seed", str(seed), "--out", out]
+    cmd = ([sys.executable, "-c", CHILD, json.dumps(replace), *args] if replace
+           else [sys.executable, "-m", "mlmp_brian", *args])
+    subprocess.run(cmd, env=env, check=True, stdout=subprocess.DEVNULL,
+                   stderr=subprocess.DEVNULL)
     return json.loads((Path(out) / "summary.json").read_text())
 
 
@@ -55,18 +75,17 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--repeat", type=int, default=2)
     args = ap.parse_args(argv)
-    builds = {"native": ("native", {}), "portable": ("portable", {}),
-              "portable+nosimd": ("portable", {"NPY_DISABLE_CPU_FEATURES": npy_off()})}
-    rtf = {b: [] for b in builds}
+    table = builds()
+    rtf = {b: [] for b in table}
     summaries = {}
     with tempfile.TemporaryDirectory() as tmp:
-        for b, (flags, extra) in builds.items():      # compile into fresh caches
-            cache = os.path.join(tmp, f"cache-{flags}")
-            walk(flags, extra, cache, os.path.join(tmp, f"warm-{b}"), 1.0, args.seed)
+        caches = {b: os.path.join(tmp, f"cache-{k}") for k, b in enumerate(table)}
+        for b, build in table.items():                  # compile into fresh caches
+            walk(build, caches[b], os.path.join(tmp, f"warm-{caches[b][-1]}"), 1.0, args.seed)
         for k in range(args.repeat):
-            for b, (flags, extra) in builds.items():
-                s = walk(flags, extra, os.path.join(tmp, f"cache-{flags}"),
-                         os.path.join(tmp, f"{b}-{k}"), args.duration, args.seed)
+            for b, build in table.items():
+                s = walk(build, caches[b], os.path.join(tmp, f"run-{caches[b][-1]}-{k}"),
+                         args.duration, args.seed)
                 rtf[b].append(s["real_time_factor"])
                 summaries[b] = {key: v for key, v in s.items() if key not in CLOCK}
                 if k == 0:
@@ -74,12 +93,12 @@ def main(argv=None):
                                       "fell": s["fell"], "distance_m": s["distance_m"]}))
                 print(json.dumps({"build": b, "repeat": k, "real_time_factor":
                                   round(s["real_time_factor"], 3)}), flush=True)
-    base = statistics.median(rtf["native"])
+    base = statistics.median(rtf["portable"])
     print(json.dumps({
-        "rtf_ratio_to_native": {b: round(statistics.median(v) / base, 3) for b, v in rtf.items()},
-        "summary_equal_to_native": {b: summaries[b] == summaries["native"] for b in builds},
-        "portable_equal_to_portable_nosimd": summaries["portable"] == summaries["portable+nosimd"],
-        "distance_m": {b: summaries[b]["distance_m"] for b in builds},
+        "rtf_ratio_to_portable": {b: round(statistics.median(v) / base, 3)
+                                  for b, v in rtf.items()},
+        "summary_equal_to_portable": {b: summaries[b] == summaries["portable"] for b in table},
+        "distance_m": {b: summaries[b]["distance_m"] for b in table},
         "duration_s": args.duration, "seed": args.seed}))
 
 

@@ -1,6 +1,6 @@
 """``python -m mlmp_brian`` is the ``mlmp`` command."""
 import sys
 
-from mlmp_brian.cli import main
+from mlmp_brian.cli import entry
 
-sys.exit(main())
+sys.exit(entry())

@@ -61,5 +61,14 @@ def main(argv=None):
     return 0 if status is None else int(status)
 
 
+def entry():
+    """The ``mlmp`` command: on Linux x86-64 with the portable flags it first starts
+    itself again with the libraries' CPU dispatch pinned (:mod:`mlmp_brian.cpu_pin`),
+    so that a command computes the same bits on every x86-64 CPU; then :func:`main`."""
+    from mlmp_brian.cpu_pin import exec_pinned
+    exec_pinned(sys.argv[1:])
+    return main()
+
+
 if __name__ == "__main__":  # pragma: no cover
-    sys.exit(main())
+    sys.exit(entry())

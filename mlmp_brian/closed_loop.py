@@ -273,6 +273,16 @@ class ClosedLoop:
         return self.programs.switched_at
 
     @property
+    def program_resumed_at(self):
+        """Time (s) walking resumed after the first switch, or None."""
+        return self.programs.resumed_at
+
+    @property
+    def program_switches(self):
+        """Every switch as ``[time s, time walking resumed s or None]``."""
+        return [list(sw) for sw in self.programs.switches]
+
+    @property
     def program_mirrored(self):
         """Whether the switch swapped the program's left and right (None: no switch)."""
         return self.programs.mirrored
@@ -295,9 +305,9 @@ class ClosedLoop:
         """One control tick (called by Brian2 from the network operation)."""
         body, cfg = self.body, self.config
         t = body.time
-        # descending controls; once a motor program has switched it owns the PF shapes
-        # it set, so the controller holds (it would undo them within a tick)
-        if self.descending is not None and self.programs.switched_at is None:
+        # descending controls; while a motor program runs it owns the PF shapes it
+        # set, so the controller holds (it would undo them within a tick)
+        if self.descending is not None and not self.programs.active:
             self.descending.step(self.last)
         self.ramp.step(t)
         self.schedule.step(t)

@@ -6,24 +6,32 @@ faster than the NumPy target.  ``MLMP_BRIAN_TARGET=numpy`` selects the NumPy
 target (no compiler needed); ``MLMP_BRIAN_CACHE`` moves the compiled-code cache
 (batch workers each get their own).
 
-``MLMP_BRIAN_FLAGS=portable`` compiles for baseline x86-64 without fast-math
-(:data:`PORTABLE_FLAGS`) instead of Brian2's default ``-march=native -ffast-math``,
-into a cache of its own (Brian2's cache key does not include the flags).  The
-default stays native: the rates of record were measured with it
-(``benchmarks/bench_compiler_flags.py`` measures the cost and whether a walk's
-summary changes).
+The default compiler flags are portable (:data:`PORTABLE_FLAGS`): the
+platform's baseline instruction set (``-march=x86-64`` on x86-64) with IEEE
+arithmetic (no fast-math, no fused multiply-add contraction), so a closed-loop
+walk computes the same bits on every CPU.  ``MLMP_BRIAN_FLAGS=native`` selects
+Brian2's own ``-march=native -ffast-math`` instead.  The portable code lives in a
+cache of its own (``DIR-portable``; Brian2's cache key does not include the
+flags).  ``benchmarks/bench_compiler_flags.py`` measures the cost and checks that
+a walk's summary does not change with the CPU features in use.
 """
 import logging
 import os
+import platform
 
 _configured = None
 _native_flags = None      # Brian2's own flags, kept to switch back from portable
 
-#: the compiler flags of ``MLMP_BRIAN_FLAGS=portable``: baseline x86-64, IEEE arithmetic
-#: (no fast-math, no fused multiply-add contraction)
-PORTABLE_FLAGS = ["-w", "-O3", "-march=x86-64", "-mtune=generic", "-fno-fast-math",
-                  "-ffp-contract=off", "-std=c++11"]
-FLAG_SETS = ("native", "portable")
+#: the instruction set of the portable flags: x86-64's baseline; elsewhere the
+#: compiler's default target (its baseline for the platform)
+_BASELINE = (["-march=x86-64", "-mtune=generic"]
+             if platform.machine().lower() in ("x86_64", "amd64") else [])
+#: the default compiler flags (``MLMP_BRIAN_FLAGS=portable``): the baseline instruction
+#: set, IEEE arithmetic (no fast-math, no fused multiply-add contraction)
+PORTABLE_FLAGS = ["-w", "-O3", *_BASELINE, "-fno-fast-math", "-ffp-contract=off",
+                  "-std=c++11"]
+#: the flag sets ``MLMP_BRIAN_FLAGS`` accepts; the first is the default
+FLAG_SETS = ("portable", "native")
 
 
 def cache_dir():
@@ -61,8 +69,8 @@ def configure(target=None, cache_dir=None, quiet=True, flags=None):
         Directory of compiled Cython code (default Brian2's, or ``MLMP_BRIAN_CACHE``).
     quiet : bool
         Silence Brian2's informational log messages.
-    flags : {'native', 'portable'}, optional
-        Compiler flags (default from ``MLMP_BRIAN_FLAGS`` or native).
+    flags : {'portable', 'native'}, optional
+        Compiler flags (default from ``MLMP_BRIAN_FLAGS``, else portable).
     """
     global _configured, _native_flags
     from brian2 import prefs
@@ -72,10 +80,10 @@ def configure(target=None, cache_dir=None, quiet=True, flags=None):
         raise InputError(f"unknown code-generation target {target!r}; expected cython or numpy",
                          "MLMP_BRIAN_TARGET")
     cache_dir = cache_dir or os.environ.get("MLMP_BRIAN_CACHE")
-    flags = flags or os.environ.get("MLMP_BRIAN_FLAGS", "native")
+    flags = flags or os.environ.get("MLMP_BRIAN_FLAGS", FLAG_SETS[0])
     if flags not in FLAG_SETS:
         from mlmp_brian.errors import InputError
-        raise InputError(f"unknown compiler flags {flags!r}; expected native or portable",
+        raise InputError(f"unknown compiler flags {flags!r}; expected portable or native",
                          "MLMP_BRIAN_FLAGS")
     key = (target, cache_dir, flags)
     if _configured == key:

@@ -20,7 +20,11 @@ from mlmp_brian.validate import (check_keys, choice, flag, get_flag, get_number,
 _RESET_KEYS = {"amplitude", "duration", "start", "min_interval", "landing_left",
                "start_delay", "at_landing"}
 _PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope", "sustained",
-                 "mirror_by_load", "pulse", "pulse_duration", "patterns", "joints"}
+                 "mirror_by_load", "pulse", "pulse_duration", "patterns", "joints", "resume"}
+#: ``resume``'s keys and defaults (s, deg, deg/s, share of the load, s, s; ramp None: the
+#: ``[startup]`` ramp's)
+_RESUME = {"after": 1.0, "tilt": 8.0, "rate": 90.0, "load": 0.2, "hold": 1.0, "blend": 2.0,
+           "ramp": None}
 
 
 def _joint_index(names, name, src, key):
@@ -153,6 +157,9 @@ def read_program(raw, name, joints, models, src):
         require(sd, ("level", "duration"), src, w, "{ level = m/s^2, duration = s }")
         sustained = {"level": get_number(sd, "level", src, w),
                      "duration": get_number(sd, "duration", src, w, positive=True, unit="s")}
+    resume = None
+    if "resume" in raw:
+        resume = _program_resume(raw["resume"], src, f"{where}.resume")
     mirrored = None
     if flag(raw.get("mirror_by_load", False), src, f"{where}.mirror_by_load"):
         # each entry on the other side's joint (LHipPitch <-> RHipPitch)
@@ -164,9 +171,54 @@ def read_program(raw, name, joints, models, src):
            (("threshold", 4.0), ("window", 0.1), ("pulse", 2.0), ("pulse_duration", 0.05))}
     return {"name": name, "enabled": enabled, "trigger": trigger,
             "threshold": num["threshold"], "rise": rise, "rise_max_slope": rise_max_slope,
-            "sustained": sustained,
+            "sustained": sustained, "resume": resume,
             "mirrored_joints": mirrored, "window": num["window"], "pulse": num["pulse"],
             "pulse_duration": num["pulse_duration"], "patterns": patterns, "joints": settings}
+
+
+def _program_resume(raw, src, where):
+    """A program's ``resume``: when the body stands again and walks (all keys optional)."""
+    example = ("{ after = 1.0, tilt = 8.0, rate = 90.0, load = 0.2, hold = 1.0, blend = 2.0, "
+               "ramp = 5.0 }")
+    check_keys(table(raw, src, where, example), set(_RESUME), src, where)
+    out = {"after": get_number(raw, "after", src, where, default=_RESUME["after"], minimum=0,
+                               unit="s"),
+           "tilt": get_number(raw, "tilt", src, where, default=_RESUME["tilt"], positive=True,
+                              unit="deg"),
+           "rate": get_number(raw, "rate", src, where, default=_RESUME["rate"], positive=True,
+                              unit="deg/s"),
+           "load": get_number(raw, "load", src, where, default=_RESUME["load"], minimum=0,
+                              unit="(share of the FSR total)"),
+           "hold": get_number(raw, "hold", src, where, default=_RESUME["hold"], positive=True,
+                              unit="s"),
+           "blend": get_number(raw, "blend", src, where, default=_RESUME["blend"], minimum=0,
+                               unit="s"),
+           "ramp": None}
+    if "ramp" in raw:
+        out["ramp"] = get_number(raw, "ramp", src, where, positive=True, unit="s")
+    if out["load"] > 0.5:
+        raise InputError(f"expected a share <= 0.5 (each sole at least this share of the "
+                         f"load), got {out['load']!r}", src, key_in(where, "load"))
+    return out
+
+
+def resume_value(spec, pname, name):
+    """A program's ``resume`` value (its default where the program has none), or None."""
+    return (spec.programs[pname]["resume"] or _RESUME)[name]
+
+
+def _resume_override(spec, pname, name, value, source, key):
+    """``--set programs.NAME.resume.KEY=V``: the program's resume with one key set."""
+    if pname not in spec.programs:
+        raise InputError(f"the network has no motor program {pname!r}; it has "
+                         f"{', '.join(spec.programs) or 'none'}", source, key)
+    if name not in _RESUME:
+        raise InputError(f"unknown resume key {name!r}; expected one of "
+                         f"{', '.join(_RESUME)}", source, key)
+    current = spec.programs[pname]["resume"] or {}
+    raw = {k: v for k, v in current.items() if v is not None}
+    raw[name] = parse_number(value, source, key)
+    spec.programs[pname]["resume"] = _program_resume(raw, source, f"programs.{pname}.resume")
 
 
 def _program_joint(jd, joint, patterns, models, src, where):
@@ -204,11 +256,14 @@ def program_override(spec, key, value, source="--set"):
     sets; the value is a number in the model's units.
     """
     parts = key.split(".")
+    if len(parts) == 4 and parts[2] == "resume":
+        return _resume_override(spec, parts[1], parts[3], value, source, key)
     shape_ok = len(parts) == 6 and parts[4] == "PF"
     gate_ok = len(parts) == 7 and parts[4] == "SN"
     if parts[2:3] != ["joints"] or not (shape_ok or gate_ok):
-        raise InputError("expected programs.NAME.joints.JOINT.PF.param or "
-                         "programs.NAME.joints.JOINT.SN.ROLE.param", source, key)
+        raise InputError("expected programs.NAME.joints.JOINT.PF.param, "
+                         "programs.NAME.joints.JOINT.SN.ROLE.param or "
+                         "programs.NAME.resume.KEY", source, key)
     pname, jname = parts[1], parts[3]
     if pname not in spec.programs:
         raise InputError(f"the network has no motor program {pname!r}; it has "

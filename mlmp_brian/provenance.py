@@ -65,8 +65,10 @@ def compiler():
         from brian2.codegen.cpp_prefs import get_compiler_and_args
     except ImportError:  # pragma: no cover - brian2 is a dependency
         return None
+    from mlmp_brian.cpu_pin import state
     name, flags = get_compiler_and_args()
     return {"target": str(prefs.codegen.target), "compiler": name, "cpu": cpu(),
+            "cpu_dispatch": state(),
             "cc": sysconfig.get_config_var("CC"), "cflags": sysconfig.get_config_var("CFLAGS"),
             "extra_compile_args": list(flags),
             "extra_link_args": list(prefs.codegen.cpp.extra_link_args),

@@ -95,6 +95,7 @@ def reference(name):
     ref = json.loads(json.dumps(REFERENCE[name]))
     for program in ref["programs"].values():     # a key the format gained after e5e3ad9
         program.setdefault("rise_max_slope", None)
+        program.setdefault("resume", None)
     for j in ref["joints"]:
         extra = j.pop("extra")
         j.update(nao=extra.get("nao", [j["name"]]), side=extra.get("side"),
@@ -320,6 +321,12 @@ def test_a_child_overrides_one_side_and_may_remove_a_program(tmp_path):
     # the slope gate of a rise receptor the program does not have, a negative gate
     ("[programs.p]\nrise_max_slope = 4.0\n", "programs.p.rise_max_slope", "needs rise"),
     ("[programs.p]\nrise = 7.5\nrise_max_slope = -4.0\n", "programs.p.rise_max_slope", ""),
+    # the return to walking: unknown keys, bad values, a load share no two feet can carry
+    ("[programs.p]\nresume = { wait = 1.0 }\n", "programs.p.resume.wait", "unknown"),
+    ("[programs.p]\nresume = 2.0\n", "programs.p.resume", "expected"),
+    ("[programs.p]\nresume = { tilt = -3.0 }\n", "programs.p.resume.tilt", "> 0 deg"),
+    ("[programs.p]\nresume = { hold = 'long' }\n", "programs.p.resume.hold", "number"),
+    ("[programs.p]\nresume = { load = 0.7 }\n", "programs.p.resume.load", "<= 0.5"),
 ])
 def test_bad_input_is_one_error_naming_file_and_key(tmp_path, extra, key, words):
     write(tmp_path, HEAD + PAIR, "base.toml")
@@ -328,6 +335,16 @@ def test_bad_input_is_one_error_naming_file_and_key(tmp_path, extra, key, words)
         load_network(child)
     assert err.value.source == str(child) and err.value.key == key, str(err.value)
     assert words is None or words in err.value.message
+
+
+def test_a_program_resume_table_reads_with_its_defaults(tmp_path):
+    write(tmp_path, HEAD + PAIR + "[programs.p]\nresume = { tilt = 6.0, blend = 2.5 }\n",
+          "base.toml")
+    assert load_network(tmp_path / "base.toml").programs["p"]["resume"] == {
+        "after": 1.0, "tilt": 6.0, "rate": 90.0, "load": 0.2, "hold": 1.0, "blend": 2.5,
+        "ramp": None}
+    write(tmp_path, HEAD + PAIR + "[programs.p]\nthreshold = 5.0\n", "none.toml")
+    assert load_network(tmp_path / "none.toml").programs["p"]["resume"] is None
 
 
 def test_the_old_coupling_list_still_replaces_the_base_couplings(tmp_path):

@@ -386,6 +386,96 @@ def test_program_switch_mirrors_by_load_and_obeys_the_reflex_flag():
     assert off.switched_at is None
 
 
+RESUME = {"after": 0.5, "tilt": 8.0, "rate": 20.0, "load": 0.25, "hold": 0.03, "blend": 0.1,
+          "ramp": 1.0}
+
+
+def test_a_resume_program_hands_back_to_walking_once_the_body_stands():
+    """With ``resume`` the program's values move back to the walking ones over ``blend``
+    s once the body has stood for ``hold`` s (the ramp's ``alpha_MLR`` to 0, the reflex
+    gains at the end), the start-up ramp begins again, and the trigger may switch again
+    after a quiet second; a tilted, turning or one-footed body does not count."""
+    sw, groups, pulses, ramp = switch_setup(dict(PROGRAM, resume=RESUME))
+    before = {p: {k: x.get_value().copy() for k, x in g.variables.items()}
+              for p, g in groups.items()}
+    full = ramp.full.copy()
+    pushed = reading(accel=np.array([20.0, 0.0, 9.8]))
+    standing = reading(fsr=np.full((2, 4), 5.0), torso_rpy=np.array([0.02, -0.03, 1.0]),
+                       gyro=np.array([0.1, 0.1, 0.1]), accel=np.array([0.0, 0.0, 9.8]))
+    t0 = QUIET_START + DT
+    assert sw.step(pushed, t0) and sw.active
+    t = t0
+    for bad in (reading(fsr=np.full((2, 4), 5.0), torso_rpy=np.array([0.2, 0.0, 0.0]),
+                        gyro=np.zeros(3), accel=np.array([0.0, 0.0, 9.8])),
+                reading(fsr=np.full((2, 4), 5.0), torso_rpy=np.zeros(3),
+                        gyro=np.array([0.5, 0.0, 0.0]), accel=np.array([0.0, 0.0, 9.8])),
+                reading(fsr=np.array([[5.0] * 4, [0.5] * 4]), torso_rpy=np.zeros(3),
+                        gyro=np.zeros(3), accel=np.array([0.0, 0.0, 9.8]))):
+        for _ in range(10):                    # tilted, turning, one-footed: never
+            t += DT
+            assert not sw.step(bad, t)
+    assert sw.active and sw.resumed_at is None
+    sw2, _, _, _ = switch_setup(dict(PROGRAM, resume=RESUME))
+    assert sw2.step(pushed, t0)
+    for k in range(1, 4):                     # standing, but before `after`
+        sw2.step(standing, t0 + k * DT)
+    assert sw2.resumed_at is None
+    while sw.resumed_at is None:               # standing for `hold` after `after`
+        t += DT
+        sw.step(standing, t)
+        assert t < t0 + RESUME["after"] + 1.0
+    assert sw.resumed_at == t and sw.switches == [[t0, t]] and sw.active
+    assert not pulses.render([t + DT]).any()                # the program's pulse is gone
+    sigma_s = groups["RG"].variables["sigma_s"].get_value()
+    alpha = groups["PF"].variables["alpha_MLR"].get_value()
+    theta = groups["SN"].variables["theta"].get_value()
+    assert sigma_s[:2].tolist() == [9.0, 9.0]               # the hand-back starts
+    sw.step(standing, t + RESUME["blend"] / 2)              # half way
+    assert np.allclose(sigma_s[:2], (9.0 + 4.6) / 2)
+    assert np.allclose(alpha, [3.5, 3.5, 2.0, 2.0, 2.0, 2.0])   # the ramp's cells to 0
+    assert theta.tolist() == [2.5] and sw.active            # the reflex gain: at the end
+    sw.step(standing, t + RESUME["blend"])                  # there: walking again
+    assert not sw.active and not alpha.any()                # the ramp begins again
+    for pop, values in before.items():
+        for name, v in values.items():
+            if (pop, name) != ("PF", "alpha_MLR"):
+                assert groups[pop].variables[name].get_value().tolist() == v.tolist(), name
+    assert ramp.full.tolist() == full.tolist()
+    ramp.step(t + RESUME["blend"] + RESUME["ramp"] / 2)
+    assert np.allclose(alpha, full / 2)
+    t = t + RESUME["blend"]
+    assert not sw.step(pushed, t + QUIET_START)             # a quiet second
+    assert sw.step(pushed, t + QUIET_START + DT) and sw.switches[-1] == [t + QUIET_START + DT,
+                                                                          None]
+    assert sw.switched_at == t0
+
+
+def test_after_the_hand_back_the_ramp_aims_where_it_aimed_before_the_program():
+    sw, groups, _, ramp = switch_setup(dict(PROGRAM, resume=dict(RESUME, blend=0.0)))
+    alpha = groups["PF"].variables["alpha_MLR"].get_value()
+    sw.switch(sw.program, reading(), 1.0)
+    assert ramp.full[:2].tolist() == [7.0, 7.0]             # the program's aim
+    standing = reading(fsr=np.full((2, 4), 5.0), torso_rpy=np.zeros(3), gyro=np.zeros(3),
+                       accel=np.array([0.0, 0.0, 9.8]))
+    t = 1.0
+    while sw.active:
+        t += DT
+        sw.step(standing, t)
+    ramp.step(t + RESUME["ramp"])
+    assert alpha.tolist() == [4.0] * 6 and ramp.full.tolist() == [4.0] * 6
+
+
+def test_without_resume_the_program_stays():
+    sw, _, _, _ = switch_setup(PROGRAM)
+    sw.restart = lambda t: pytest.fail("no resume")
+    assert sw.step(reading(accel=np.array([20.0, 0.0, 9.8])), QUIET_START + DT)
+    standing = reading(fsr=np.full((2, 4), 5.0), torso_rpy=np.zeros(3), gyro=np.zeros(3),
+                       accel=np.array([0.0, 0.0, 9.8]))
+    for k in range(300):
+        sw.step(standing, QUIET_START + DT * (k + 2))
+    assert sw.active and sw.resumed_at is None and len(sw.switches) == 1
+
+
 # ---------------------------------------------------------------- checks
 def test_network_checks_find_nan_and_a_diverging_membrane():
     assert network_problem(np.zeros(3), np.zeros(4)) is None

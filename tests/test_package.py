@@ -48,20 +48,32 @@ def test_cli_lists_every_command():
         assert name.replace("_", "-") in text
 
 
-def test_portable_flags_choose_their_own_flags_and_cache(tmp_path, monkeypatch):
-    """MLMP_BRIAN_FLAGS=portable: baseline x86-64 without fast-math, in a cache of its own
-    (Brian2's cache key does not include the flags); anything else is one clear error."""
+def test_portable_flags_are_the_default_with_their_own_cache(tmp_path, monkeypatch):
+    """By default the code is built portable (the baseline instruction set, no fast-math, no
+    FMA contraction) into a cache of its own (Brian2's cache key does not include the
+    flags); MLMP_BRIAN_FLAGS=native gives Brian2's flags in the plain cache; anything else
+    is one clear error."""
+    import os
+    import platform
     import subprocess
     import sys
     code = ("from mlmp_brian import engine; engine.configure(); from brian2 import prefs; "
             "print(prefs.codegen.cpp.extra_compile_args_gcc); "
             "print(prefs.codegen.runtime.cython.cache_dir)")
-    env = dict(__import__("os").environ, MLMP_BRIAN_FLAGS="portable",
-               MLMP_BRIAN_CACHE=str(tmp_path / "c"))
+    env = {k: v for k, v in os.environ.items() if k != "MLMP_BRIAN_FLAGS"}
+    env["MLMP_BRIAN_CACHE"] = str(tmp_path / "c")
     out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
                          check=True).stdout.splitlines()
-    assert "-march=x86-64" in out[0] and "-ffast-math" not in out[0]
+    assert "-ffast-math" not in out[0] and "-ffp-contract=off" in out[0]
+    assert "-march=native" not in out[0]
+    if platform.machine() == "x86_64":
+        assert "-march=x86-64" in out[0]
     assert out[1] == str(tmp_path / "c") + "-portable"
+    env["MLMP_BRIAN_FLAGS"] = "native"
+    out = subprocess.run([sys.executable, "-c", code], env=env, capture_output=True, text=True,
+                         check=True).stdout.splitlines()
+    assert "-march=native" in out[0] and "-ffast-math" in out[0]
+    assert out[1] == str(tmp_path / "c")
     env["MLMP_BRIAN_FLAGS"] = "turbo"
     res = subprocess.run([sys.executable, "-m", "mlmp_brian", "walk", "--duration", "0.1",
                           "--out", str(tmp_path / "w")], env=env, capture_output=True,

@@ -50,3 +50,27 @@ def test_bad_program_keys_name_the_key(key, needle):
 def test_a_network_without_programs_says_so():
     with pytest.raises(InputError, match="no motor program 'recovery'; it has none"):
         load_network("one_joint", overrides={"programs.recovery.joints.joint.PF.alpha_MLR": 1.0})
+
+
+def test_a_resume_value_is_set_and_checked_like_the_file_s():
+    """``programs.NAME.resume.KEY``: a program without a resume gets one with the other
+    keys at their defaults; unknown keys and bad values are errors naming the key."""
+    from mlmp_brian.errors import InputError
+    from mlmp_brian.network import apply_overrides, load_network
+    from mlmp_brian.tune.keys import base_value
+    spec = load_network("nao_walking")
+    assert spec.programs["recovery"]["resume"] is None
+    assert base_value(spec, "programs.recovery.resume.tilt") == 8.0
+    apply_overrides(spec, {"programs.recovery.resume.tilt": "6.5"})
+    assert spec.programs["recovery"]["resume"]["tilt"] == 6.5
+    assert spec.programs["recovery"]["resume"]["hold"] == 1.0
+    apply_overrides(spec, {"programs.recovery.resume.blend": "3"})
+    assert spec.programs["recovery"]["resume"]["tilt"] == 6.5
+    assert base_value(spec, "programs.recovery.resume.blend") == 3.0
+    for key, value, words in (("programs.recovery.resume.wait", "1", "unknown resume key"),
+                              ("programs.recovery.resume.load", "0.9", "<= 0.5"),
+                              ("programs.recovery.resume.tilt", "-1", "> 0 deg"),
+                              ("programs.none.resume.tilt", "1", "no motor program")):
+        with pytest.raises(InputError) as err:
+            apply_overrides(spec, {key: value})
+        assert words in err.value.message and err.value.key.startswith("programs."), key

@@ -214,6 +214,8 @@ def _loop_facts(loop, rec, failure, wall, config):
         "landings": landings(rec["t"], rec["contact"]),
         "phase_resets": list(loop.reset_times),
         "program_switched_at_s": loop.program_switched_at,
+        "program_resumed_at_s": loop.program_resumed_at,
+        "program_switches": loop.program_switches,
         "program_mirrored": loop.program_mirrored,
         "total_mass_kg": loop.body.total_mass(),
         "ball_impulses_ns": loop.body.ball_impulses(),
@@ -310,6 +312,8 @@ def summary_of(sc, config, facts, seed, settings):
         out["failed_at_s"] = failure.time_s
     out["phase_resets"] = len(facts["phase_resets"])
     out["program_switched_at_s"] = facts["program_switched_at_s"]
+    out["program_resumed_at_s"] = facts["program_resumed_at_s"]
+    out["program_switches"] = facts["program_switches"]
     out["program_mirrored"] = facts["program_mirrored"]
     out["walking_time_s"] = g["walking_time_s"]
     out["total_mass_kg"] = facts["total_mass_kg"]

@@ -13,7 +13,18 @@ The rise receptor may be gated by the descending controller's slope estimate
 (docs/lab-notes/2026-12-17-uphill.md), so there only the window mean and the
 sustained level may switch, as the supraspinal level sets a reflex's gain by
 the task.
+
+A program with a ``resume`` table hands the body back to the walking pattern
+(:class:`Upright`): once the body has stood upright on both feet for ``hold`` s,
+judged from what it senses (the IMU's tilt and rate, each sole's share of the
+FSR load), the body stands up from the program's crouch into the walking posture
+over ``blend`` s (a switch straight back to the gait stands it up so fast that it
+falls forward), then starts walking again with a new start-up ramp; the
+descending controller takes over again and the trigger may switch again after a
+quiet second.
 """
+import math
+
 import numpy as np
 
 from mlmp_brian.signals import SIGNALS
@@ -70,8 +81,54 @@ class Trigger:
         return self.mean > self.threshold or rose or held
 
 
+class Upright:
+    """Whether the body stands again after a motor program (its ``resume`` table).
+
+    Judged over the last ``hold`` s from what the body senses: the torso's roll and
+    pitch (IMU) stayed within ``tilt`` on every tick, the gyrometer's norm averaged
+    under ``rate`` (the legs may still step in place), and each sole carried on
+    average at least ``load`` of the FSR total (the body is on both feet, not on one);
+    nothing counts before ``after`` s since the switch.
+
+    Parameters
+    ----------
+    resume : dict
+        ``after`` (s), ``tilt`` (deg), ``rate`` (deg/s), ``load`` (share) and ``hold`` (s).
+    control_dt : float
+        Control tick (s).
+    """
+
+    def __init__(self, resume, control_dt):
+        self.resume = resume
+        self.tilt = math.radians(resume["tilt"])
+        self.rate = math.radians(resume["rate"])
+        n = max(1, int(round(resume["hold"] / control_dt)))
+        self._tilted = np.zeros(n, bool)
+        self._rate = np.zeros(n)
+        self._share = np.zeros((n, 2))
+        self._ticks = 0
+
+    def step(self, sensors, since_switch):
+        """One tick's senses, ``since_switch`` s after the switch; returns whether the
+        body has stood over the last ``hold`` s."""
+        if since_switch < self.resume["after"]:
+            self._ticks = 0
+            return False
+        k = self._ticks % len(self._rate)
+        rpy, gyro, feet = sensors.torso_rpy, sensors.gyro, sensors.fsr.sum(axis=1)
+        total = float(feet[0] + feet[1])
+        self._tilted[k] = abs(float(rpy[0])) > self.tilt or abs(float(rpy[1])) > self.tilt
+        self._rate[k] = float(np.sqrt(gyro @ gyro))
+        self._share[k] = feet / total if total > 0.0 else 0.0
+        self._ticks += 1
+        return (self._ticks >= len(self._rate) and not self._tilted.any()
+                and float(self._rate.mean()) <= self.rate
+                and float(self._share.mean(axis=0).min()) >= self.resume["load"])
+
+
 class ProgramSwitch:
-    """Watch a motor program's trigger and switch the network to it once.
+    """Watch a motor program's trigger, switch the network to it, and (with the
+    program's ``resume``) back to walking once the body stands again.
 
     Parameters
     ----------
@@ -95,9 +152,17 @@ class ProgramSwitch:
     Attributes
     ----------
     switched_at : float or None
-        Time of the switch (s).
+        Time of the first switch (s).
+    resumed_at : float or None
+        Time the body was judged upright after the first switch and the walking
+        values began to come back (s).
+    switches : list of [float, float or None]
+        Every switch's time and the time walking resumed after it (None: not yet).
+    active : bool
+        Whether a program runs or hands back now (the descending controller holds
+        meanwhile).
     mirrored : bool or None
-        Whether the switch swapped left and right (``mirror_by_load``).
+        Whether the first switch swapped left and right (``mirror_by_load``).
     """
 
     def __init__(self, spec, groups, sensors, program, ramp, pulses, control_dt, enabled=True):
@@ -105,8 +170,17 @@ class ProgramSwitch:
         self.ramp, self.pulses, self.enabled = ramp, pulses, enabled
         self._sn_index = {(jj, s.name): n for n, (jj, s) in enumerate(sensors)}
         self.trigger = Trigger(program, control_dt) if program is not None else None
+        resume = program.get("resume") if program is not None else None
+        self.control_dt = control_dt
+        self.upright = Upright(resume, control_dt) if resume is not None else None
         self.switched_at = None
+        self.resumed_at = None
+        self.switches = []
+        self.active = False
         self.mirrored = None
+        self._saved = None          # what the running program overwrote
+        self._blend = None          # (start s, [(array, index, program's, walking values)])
+        self._quiet_until = QUIET_START
 
     def step(self, sensors, t, slope=None):
         """Feed the trigger the tick's reading; switch if it fires (after the quiet
@@ -119,10 +193,67 @@ class ProgramSwitch:
         gate = self.program.get("rise_max_slope")
         fired = self.trigger.step(value, rise_on=gate is None or slope is None
                                   or abs(slope) <= gate)
-        if self.enabled and self.switched_at is None and t > QUIET_START and fired:
+        if self.active:
+            if self._blend is not None:
+                self._hand_back(t)
+            elif self.upright is not None and self.upright.step(sensors,
+                                                                t - self.switches[-1][0]):
+                self.walk_again(t)
+            return False
+        if (self.enabled and t > self._quiet_until and fired
+                and (self.switched_at is None or self.upright is not None)):
             self.switch(self.program, sensors, t)
             return True
         return False
+
+    def walk_again(self, t):
+        """Begin handing back to walking at ``t`` (s).
+
+        Over the ``resume.blend`` s that follow, every value the program wrote moves
+        on a straight line to its walking value, except that the PF ``alpha_MLR`` of
+        every cell of the start-up ramp goes to 0 (the joints to their posture: the
+        body stands up from the program's crouch without stepping) and the reflex
+        gains stay until the end.  Then the start-up ramp begins again (``resume.ramp`` s,
+        default the ``[startup]`` one's), the descending controller takes over, and the
+        trigger may switch again a quiet second later."""
+        steps = []
+        alpha = self.groups["PF"].variables["alpha_MLR"].get_value()
+        ramped = (np.zeros(len(alpha), bool) if self.ramp.startup is None
+                  else self.ramp.startup["cells"].copy())
+        for array, index, walking, gain in self._saved:
+            if array is alpha:
+                walking = np.where(ramped[index], 0.0, walking)
+            steps.append((array, index, np.copy(array[index]), walking, gain))
+        for array, index, _, _ in self._saved:       # the ramp's other cells: to 0 as well
+            if array is alpha:
+                ramped[index] = False
+        others = np.flatnonzero(ramped)
+        steps.append((alpha, others, alpha[others].copy(), np.zeros(len(others)), False))
+        if self._saved_ramp is not None:
+            self.ramp.restore(self._saved_ramp)
+        self.pulses.clear()
+        self._blend = (t, steps)
+        self._saved = None
+        self.switches[-1][1] = t
+        if self.resumed_at is None:
+            self.resumed_at = t
+        self._hand_back(t)
+
+    def _hand_back(self, t):
+        """One tick of the hand-back: the values a fraction of the way to walking."""
+        start, steps = self._blend
+        resume = self.program["resume"]
+        g = 1.0 if resume["blend"] == 0 else min(1.0, (t - start) / resume["blend"])
+        for array, index, program, walking, gain in steps:
+            if g >= 1.0:
+                array[index] = walking
+            elif not gain:
+                array[index] = program + g * (walking - program)
+        if g >= 1.0:
+            self._blend = None
+            self.active = False
+            self.ramp.restart(t, resume["ramp"])
+            self._quiet_until = t + QUIET_START
 
     def switch(self, program, sensors, t):
         """Switch to ``program`` at time ``t`` (s): its RG patterns and pulses, and
@@ -131,29 +262,42 @@ class ProgramSwitch:
         A program with ``mirror_by_load`` is written for the left leg as the less
         loaded one (the leg that can step); when the right sole carries less than
         the left in ``sensors``, left and right swap."""
-        self.mirrored = (program["mirrored_joints"] is not None
-                         and sensors.fsr[1].sum() < sensors.fsr[0].sum())
-        joints = program["mirrored_joints" if self.mirrored else "joints"]
+        mirrored = (program["mirrored_joints"] is not None
+                    and sensors.fsr[1].sum() < sensors.fsr[0].sum())
+        if self.switched_at is None:
+            self.mirrored = mirrored
+        joints = program["mirrored_joints" if mirrored else "joints"]
         g = self.groups
         sf = g["RG"].variables["sigma_f"].get_value()
         ss = g["RG"].variables["sigma_s"].get_value()
+        saved = []                  # (array, index, old values, whether a reflex gain)
+
+        def write(array, index, value, gain=False):
+            saved.append((array, index, np.copy(array[index]), gain))
+            array[index] = value
+
+        self._saved_ramp = self.ramp.snapshot()
         pulse = np.zeros(2 * len(self.spec.joints))
         for jname, (pattern, direction, shape, gains) in joints.items():
             k = self.spec.joint_names.index(jname)
             cells = slice(2 * k, 2 * k + 2)
             for name, value in shape.items():       # the program's PF shape (descending)
-                g["PF"].variables[name].get_value()[cells] = value
+                write(g["PF"].variables[name].get_value(), cells, value)
                 if name == "alpha_MLR":
                     self.ramp.aim(cells, value)
             for role, params in gains.items():      # the program's gating of reflexes
                 n = self._sn_index[(k, role)]
                 for name, value in params.items():
-                    g["SN"].variables[name].get_value()[n] = value
+                    write(g["SN"].variables[name].get_value(), n, value, gain=True)
             pat = program["patterns"][pattern]
-            sf[cells] = pat["sigma_f"]
-            ss[cells] = pat["sigma_s"]
+            write(sf, cells, pat["sigma_f"])
+            write(ss, cells, pat["sigma_s"])
             amp = program["pulse"] * pat["factor"] * direction
             pulse[cells] = (amp, -amp)
         self.pulses.clear()
         self.pulses.add(t, t + program["pulse_duration"], pulse)
-        self.switched_at = t
+        self._saved = saved
+        self.active = True
+        self.switches.append([t, None])
+        if self.switched_at is None:
+            self.switched_at = t

@@ -3,6 +3,8 @@
 Over the first ``ramp`` seconds the PF slope control ``alpha_MLR`` of the
 joints the ``[startup]`` table names rises linearly from 0 to its value, so the
 rhythm's amplitude grows from the posture instead of starting at full swing.
+A motor program handing the body back to walking starts it again
+(:meth:`StartupRamp.restart`).
 """
 
 
@@ -27,6 +29,8 @@ class StartupRamp:
         self.alpha_mlr = alpha_mlr
         self.control_dt = control_dt
         self.full = alpha_mlr.copy() if startup is not None else None
+        self.t0 = 0.0                      # s, when the ramp began
+        self.duration = startup["ramp"] if startup is not None else None
 
     def aim(self, index, value):
         """Make ``value`` where the ramp takes the cells ``index`` (a slice or an
@@ -35,10 +39,28 @@ class StartupRamp:
         if self.startup is not None:
             self.full[index] = value
 
+    def snapshot(self):
+        """Where the ramp aims now (for :meth:`restore`), or None without a ramp."""
+        return None if self.startup is None else self.full.copy()
+
+    def restore(self, full):
+        """Aim where a :meth:`snapshot` says (a motor program handing back)."""
+        if self.startup is not None:
+            self.full[:] = full
+
+    def restart(self, t, duration=None):
+        """Ramp again from 0, from time ``t`` (s), over ``duration`` s (default the
+        ``[startup]`` ramp's): gait initiation after a motor program."""
+        if self.startup is None:
+            return
+        self.t0 = t
+        self.duration = self.startup["ramp"] if duration is None else duration
+        self.step(t)
+
     def step(self, t):
         """Write ``alpha_MLR`` for time ``t`` (s)."""
         s = self.startup
-        if s is not None and t <= s["ramp"] + self.control_dt:
+        if s is not None and t - self.t0 <= self.duration + self.control_dt:
             cells = s["cells"]
-            g = min(1.0, t / s["ramp"])
+            g = min(1.0, (t - self.t0) / self.duration)
             self.alpha_mlr[cells] = g * self.full[cells]

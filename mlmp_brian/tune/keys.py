@@ -58,6 +58,9 @@ def base_value(spec, key):
     if parts[0] == "descending":
         from mlmp_brian.network_descending import descending_value
         return descending_value(spec, key)
+    if parts[0] == "programs" and parts[2] == "resume":       # programs.NAME.resume.KEY
+        from mlmp_brian.network_tables import resume_value
+        return resume_value(spec, parts[1], parts[3])
     if parts[0] == "programs":       # programs.NAME.joints.JOINT.PF.p / ...SN.ROLE.p
         _pattern, _direction, shape, gains = spec.programs[parts[1]]["joints"][parts[3]]
         own = shape if parts[4] == "PF" else gains.get(parts[5], {})
