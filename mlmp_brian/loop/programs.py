@@ -171,7 +171,6 @@ class ProgramSwitch:
         self._sn_index = {(jj, s.name): n for n, (jj, s) in enumerate(sensors)}
         self.trigger = Trigger(program, control_dt) if program is not None else None
         resume = program.get("resume") if program is not None else None
-        self.control_dt = control_dt
         self.upright = Upright(resume, control_dt) if resume is not None else None
         self.switched_at = None
         self.resumed_at = None
@@ -179,7 +178,8 @@ class ProgramSwitch:
         self.active = False
         self.mirrored = None
         self._saved = None          # what the running program overwrote
-        self._blend = None          # (start s, [(array, index, program's, walking values)])
+        self._saved_ramp = None     # where the start-up ramp aimed before it
+        self._blend = None          # (start s, [(array, index, program's, walking, gain)])
         self._quiet_until = QUIET_START
 
     def step(self, sensors, t, slope=None):
