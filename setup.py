@@ -67,7 +67,8 @@ setup(
     extras_require={
         "gym": [GYMNASIUM],                     # mlmp_brian.gym: the environment
         # the tests check the environment too (gymnasium's check_env in the default run)
-        "test": ["pytest>=8,<10", "hypothesis>=6.100,<7", GYMNASIUM],
+        # pytest-xdist: the default run uses two processes (pytest.ini)
+        "test": ["pytest>=8,<10", "pytest-xdist>=3.5,<4", "hypothesis>=6.100,<7", GYMNASIUM],
     },
     entry_points={"console_scripts": ["mlmp = mlmp_brian.cli:entry"]},
 )
