@@ -16,6 +16,8 @@ REGISTRY = {
              "domination, with and without sensory feedback"),
     "fig8": ("fig8_phase_reset", "survival against a push held one step, with and without "
              "phase resetting (a sweep over forces and seeds)"),
+    "survival": ("survival_maps", "maps of pushes survived, impulse x gait phase, from four "
+                 "directions, with and without the recovery program (a sweep; Sect. 5.3)"),
     "rhythm_deletion": ("rhythm_deletion", "PF drive silences MN, RG keeps its phase, the "
                         "motor rhythm returns in its old phase"),
 }

@@ -74,3 +74,25 @@ def test_unknown_figure_is_an_input_error():
         load("fig99")
     from mlmp_brian.cli import main
     assert main(["figure", "fig99", "--out", "unused"]) == 2
+
+
+def test_the_survival_envelope_stops_at_the_first_fall_of_a_phase():
+    """The largest impulse survived at a phase counts only the impulses up to the first
+    one that fell (a larger one surviving by luck does not raise it); at every phase it
+    is the smallest over the phases."""
+    import pandas as pd
+    mod = load("survival")
+    assert mod.envelope([3.0, 1.0, 2.0, 4.0], [False, True, True, True]) == 2.0
+    assert mod.envelope([1.0, 2.0], [False, True]) == 0.0
+    assert mod.envelope([1.0, 2.0], [True, True]) == 2.0
+    t = pd.DataFrame({"push.direction": [0] * 4 + [90] * 2, "reflex": [True] * 6,
+                      "push.time": [9.0, 9.0, 9.2, 9.2, 9.0, 9.2],
+                      "impulse_ns": [1.0, 2.0, 1.0, 2.0, 1.0, 1.0],
+                      "upright": [True, True, True, False, False, True],
+                      "walking_again": [0.0] * 6, "push_phase": [0.1, 0.1, 0.3, 0.3, 0.1, 0.3],
+                      "total_mass_kg": [5.0] * 6})
+    s = mod.summarize({"table": t, "sweep": "x", "runs": 6, "done": 6, "failed": 0})
+    behind, left = s["rows"]
+    assert behind["from"] == "behind" and behind["per_push_time_ns"] == [2.0, 1.0]
+    assert behind["at_every_phase_ns"] == 1.0 and behind["at_every_phase_ns_per_kg"] == 0.2
+    assert left["at_every_phase_ns"] == 0.0 and s["push_phases"] == [0.1, 0.3]
