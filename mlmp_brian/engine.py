@@ -36,15 +36,26 @@ FLAG_SETS = ("portable", "native")
 
 def cache_dir():
     """The Brian2 cache directory this process uses: the one :func:`configure` set, else
-    the one it would set from ``MLMP_BRIAN_CACHE``, else Brian2's default (the caches
-    of :mod:`mlmp_brian.fastmap_cache` and :mod:`mlmp_brian.stateupdater_cache` live
-    in it, also in a process that built a network without calling :func:`configure`)."""
+    the one it would set (from ``MLMP_BRIAN_CACHE`` and ``MLMP_BRIAN_FLAGS``).  The
+    caches of :mod:`mlmp_brian.fastmap_cache` and :mod:`mlmp_brian.stateupdater_cache`
+    live in it, also in a process that built a network without calling
+    :func:`configure`, so that a parent and its subprocesses share them."""
     from brian2 import prefs
-    chosen = prefs.codegen.runtime.cython.cache_dir or os.environ.get("MLMP_BRIAN_CACHE")
+    chosen = prefs.codegen.runtime.cython.cache_dir
     if not chosen:
-        from brian2.codegen.runtime.cython_rt.extension_manager import get_cython_cache_dir
-        chosen = get_cython_cache_dir()
+        chosen = _cache_for(os.environ.get("MLMP_BRIAN_CACHE"),
+                            os.environ.get("MLMP_BRIAN_FLAGS", FLAG_SETS[0]))
     return os.path.expanduser(chosen)
+
+
+def _cache_for(cache_dir, flags):
+    """The cache directory of ``cache_dir`` (None: Brian2's default) for a flag set:
+    the portable code in ``DIR-portable`` (Brian2's cache key ignores the flags)."""
+    if not cache_dir:
+        from brian2.codegen.runtime.cython_rt.extension_manager import get_cython_cache_dir
+        cache_dir = get_cython_cache_dir()
+    cache_dir = os.path.expanduser(cache_dir)
+    return cache_dir + "-portable" if flags == "portable" else cache_dir
 
 
 def check_environment():
@@ -99,10 +110,7 @@ def configure(target=None, cache_dir=None, quiet=True, flags=None):
     prefs.codegen.cpp.extra_compile_args_gcc = list(_native_flags)
     if flags == "portable":
         prefs.codegen.cpp.extra_compile_args_gcc = list(PORTABLE_FLAGS)
-        if not cache_dir:
-            from brian2.codegen.runtime.cython_rt.extension_manager import get_cython_cache_dir
-            cache_dir = get_cython_cache_dir()
-        cache_dir = os.path.expanduser(cache_dir) + "-portable"
+        cache_dir = _cache_for(cache_dir, flags)
     if cache_dir:
         os.makedirs(cache_dir, exist_ok=True)
         prefs.codegen.runtime.cython.cache_dir = cache_dir
