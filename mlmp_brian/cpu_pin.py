@@ -18,7 +18,6 @@ does Python code that imports the package (set the two variables before Python
 starts for that: :func:`pinned_environment` gives them).
 """
 import os
-import platform
 import sys
 
 #: set in the pinned process (the command does not start itself twice)
@@ -34,9 +33,8 @@ GLIBC_MASK = "glibc.cpu.hwcaps=" + ",".join(
 def applies(environ=None):
     """Whether the command pins here: Linux x86-64, portable flags (the default)."""
     environ = os.environ if environ is None else environ
-    from mlmp_brian.engine import FLAG_SETS
-    return (sys.platform.startswith("linux")
-            and platform.machine().lower() in ("x86_64", "amd64")
+    from mlmp_brian.engine import FLAG_SETS, X86_64
+    return (sys.platform.startswith("linux") and X86_64
             and environ.get("MLMP_BRIAN_FLAGS", FLAG_SETS[0]) == "portable")
 
 

@@ -24,8 +24,9 @@ _native_flags = None      # Brian2's own flags, kept to switch back from portabl
 
 #: the instruction set of the portable flags: x86-64's baseline; elsewhere the
 #: compiler's default target (its baseline for the platform)
-_BASELINE = (["-march=x86-64", "-mtune=generic"]
-             if platform.machine().lower() in ("x86_64", "amd64") else [])
+#: whether this machine is x86-64 (the portable flags' target; cpu_pin pins there)
+X86_64 = platform.machine().lower() in ("x86_64", "amd64")
+_BASELINE = ["-march=x86-64", "-mtune=generic"] if X86_64 else []
 #: the default compiler flags (``MLMP_BRIAN_FLAGS=portable``): the baseline instruction
 #: set, IEEE arithmetic (no fast-math, no fused multiply-add contraction)
 PORTABLE_FLAGS = ["-w", "-O3", *_BASELINE, "-fno-fast-math", "-ffp-contract=off",
