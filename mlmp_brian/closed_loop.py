@@ -373,7 +373,9 @@ class ClosedLoop:
         SimulationFailed or None
             The failure if the run stopped on invalid state (the recording is kept).
         """
-        from brian2 import Network, network_operation, second
+        from brian2 import network_operation, second
+
+        from mlmp_brian.periodic_network import PeriodicNetwork
 
         cdt = self.config.control_dt
 
@@ -383,7 +385,7 @@ class ClosedLoop:
             if before_tick is None or before_tick():
                 self.tick()
 
-        self.net = Network(*self.cpg.objects, coupling, *self.recorder.monitors(self.cpg.groups))
+        self.net = PeriodicNetwork(*self.cpg.objects, coupling, *self.recorder.monitors(self.cpg.groups))
         self._progress = progress
         n_ticks = int(round(self.config.duration / cdt))
         # the heap built so far (Brian2, PyBullet, NumPy, the plots' modules) is left out
