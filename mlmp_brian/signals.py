@@ -33,7 +33,16 @@ class Signal:
 
 
 def _fsr(cols):
-    return lambda s, foot: float(s.fsr[foot, cols].sum())
+    first, rest = cols[0], cols[1:]
+
+    def read(s, foot):
+        # summed in Python floats in NumPy's order for a row this short (the same bits)
+        row = s.fsr[foot].tolist()
+        total = row[first]
+        for c in rest:
+            total += row[c]
+        return total
+    return read
 
 
 SIGNALS = {sig.name: sig for sig in (

@@ -238,3 +238,31 @@ def test_interp_is_numpys_interp_bit_for_bit(at, values, x):
         expected = float(np.interp(v, xp, fp))
         got = interp(v, xp, fp)
         assert got == expected or (math.isnan(got) and math.isnan(expected)), (v, got, expected)
+
+
+_loads = st.floats(0.0, 40.0, allow_nan=False) | st.just(0.0)
+_angles = st.floats(-2.0, 2.0, allow_nan=False)
+
+
+@settings(max_examples=300, deadline=None)
+@given(fsr=st.lists(_loads, min_size=8, max_size=8), q=st.lists(_angles, min_size=24, max_size=24),
+       pitch=_angles)
+def test_the_slope_reading_and_the_fsr_signals_are_numpys_bit_for_bit(fsr, q, pitch):
+    """The estimator and the FSR signals sum in Python floats (cheaper at every tick);
+    they give NumPy's values to the last bit."""
+    from mlmp_brian.signals import SIGNALS
+    legs = ((1, 2, 3), (7, 8, 9))
+    s = Sensors(time=0.0, q=np.array(q), dq=np.zeros(24), fsr=np.array(fsr).reshape(2, 4),
+                contact=np.ones(2, bool), torso_rpy=np.array([0.0, pitch, 0.0]),
+                gyro=np.zeros(3), accel=np.zeros(3), com=np.zeros(3),
+                com_projection=np.zeros(2), support_polygon=np.zeros((0, 2)),
+                base_position=np.zeros(3), base_orientation=np.array([0, 0, 0, 1.0]))
+    load = s.fsr.sum(axis=1)
+    total = load.sum()
+    expected = None if total < 20.0 else -math.degrees(
+        float(load @ (s.torso_rpy[1] + s.q[np.array(legs)].sum(axis=1))) / total)
+    got = SlopeEstimator(legs, 0.5, 20.0, 20.0, 0.01).reading(s)
+    assert (got is None and expected is None) or got == expected
+    for name, cols in (("force", [0, 1, 2, 3]), ("force_front", [0, 1]), ("force_rear", [2, 3])):
+        for foot in (0, 1):
+            assert SIGNALS[name].read(s, foot) == float(s.fsr[foot, cols].sum())

@@ -110,6 +110,7 @@ class SlopeEstimator:
 
     def __init__(self, leg_index, time_constant, min_load, limit, control_dt):
         self.legs = np.asarray(leg_index, dtype=int)
+        self._legs = [[int(i) for i in leg] for leg in self.legs]
         self.gain = 1.0 - math.exp(-control_dt / time_constant)
         self.min_load, self.limit = min_load, limit
         self.state = np.zeros(1)          # deg; recorded at every tick
@@ -117,13 +118,16 @@ class SlopeEstimator:
 
     def reading(self, sensors):
         """The unfiltered slope (deg) of one reading, or None if the soles carry too little."""
-        load = sensors.fsr.sum(axis=1)
-        total = load.sum()
+        # in Python floats, summed in NumPy's order for these sizes (the same bits)
+        left, right = sensors.fsr.tolist()
+        load = (left[0] + left[1] + left[2] + left[3], right[0] + right[1] + right[2] + right[3])
+        total = load[0] + load[1]
         if total < self.min_load:
             return None
-        sole_pitch = sensors.torso_rpy[1] + sensors.q[self.legs].sum(axis=1)
+        q, pitch = sensors.q.tolist(), float(sensors.torso_rpy[1])
+        sole = [pitch + (q[i] + q[j] + q[k]) for i, j, k in self._legs]
         # a pitch about +y turns the sole's toes down: uphill is a negative pitch
-        return -math.degrees(float(load @ sole_pitch) / total)
+        return -math.degrees((load[0] * sole[0] + load[1] * sole[1]) / total)
 
     def step(self, sensors):
         """Update with one reading; returns the estimate (deg).  The first usable
@@ -174,19 +178,24 @@ class DescendingController:
         self.names = list(d["controls"])
         self.controls = [d["controls"][n] for n in self.names]
         self.values = np.zeros(len(self.names))      # recorded at every tick
-        self._writes = [self._targets(spec, groups, c) for c in self.controls]
+        self._writes = self._targets(spec, groups, self.controls)
         self._terms, self._terms_speed = None, None     # speed_term of each, at that speed
         self._points = [slope_points(c) for c in self.controls]
 
     @staticmethod
-    def _targets(spec, groups, control):
-        """[(array, cell indices, is PF alpha_MLR)] that one control writes."""
-        out = []
-        for pop, j, name in cells_of(spec, control, spec.path, "descending"):
-            arr = groups[pop].variables[name].get_value()
-            idx = np.arange(len(arr)) if j is None else np.array([2 * j, 2 * j + 1])
-            out.append((arr, idx, (pop, name) == ("PF", "alpha_MLR")))
-        return out
+    def _targets(spec, groups, controls):
+        """[(array, cell indices, control of each cell, is PF alpha_MLR)]: every array
+        the controls write, each in one indexing per tick.  A cell two controls name
+        takes the later one's value, as if each control were written in turn."""
+        cells = {}                       # (pop, name) -> {cell: control index}
+        for k, control in enumerate(controls):
+            for pop, j, name in cells_of(spec, control, spec.path, "descending"):
+                n = len(groups[pop].variables[name].get_value())
+                for cell in (range(n) if j is None else (2 * j, 2 * j + 1)):
+                    cells.setdefault((pop, name), {})[cell] = k
+        return [(groups[pop].variables[name].get_value(), np.array(list(owner), dtype=int),
+                 np.array(list(owner.values()), dtype=int), (pop, name) == ("PF", "alpha_MLR"))
+                for (pop, name), owner in cells.items()]
 
     def speed_at(self, t):
         """The speed command (m/s) at time ``t`` (s)."""
@@ -211,14 +220,15 @@ class DescendingController:
         if speed != self._terms_speed:        # the speed maps only change with the speed
             self._terms = [speed_term(c, speed) for c in self.controls]
             self._terms_speed = speed
-        for k, (c, writes) in enumerate(zip(self.controls, self._writes)):
-            v = control_value(c, slope, speed, self._terms[k], self._points[k])
-            self.values[k] = v
-            for arr, idx, is_alpha in writes:
-                arr[idx] = v
-                if is_alpha:
-                    self.ramp.aim(idx, v)
-        return self.values
+        values = self.values
+        for k, c in enumerate(self.controls):
+            values[k] = control_value(c, slope, speed, self._terms[k], self._points[k])
+        for arr, idx, owner, is_alpha in self._writes:
+            v = values[owner]
+            arr[idx] = v
+            if is_alpha:
+                self.ramp.aim(idx, v)
+        return values
 
 
 
