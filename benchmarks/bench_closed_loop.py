@@ -21,7 +21,7 @@
    (250 s, with its analysis and plots) in a child process (goal < 500 MB).
 
 The output names the compiler flags the network's code was built with
-(``MLMP_BRIAN_FLAGS``: native by default, or portable).
+(``MLMP_BRIAN_FLAGS``: portable by default, or native).
 
 Run: ``python benchmarks/bench_closed_loop.py [--duration 20] [--repeat 3] [--memory]``.
 """
@@ -169,6 +169,7 @@ def main(argv=None):
     load_before = os.getloadavg()
     pairs = [pair(args.duration) for _ in range(args.repeat)]
     ratios = [p["ratio"] for p in pairs]
+    from mlmp_brian.engine import FLAG_SETS
     from mlmp_brian.provenance import compiler
     cpu = [p["ratio_cpu"] for p in pairs]
     inloop = [p["ratio_in_loop"] for p in pairs]
@@ -181,7 +182,7 @@ def main(argv=None):
                                                        for p in pairs),
            "neural_ms_per_tick": statistics.median(p["neural_ms_per_tick"] for p in pairs),
            "physics_ms_per_tick": statistics.median(p["physics_ms_per_tick"] for p in pairs),
-           "goal_ratio": 0.9, "flags": os.environ.get("MLMP_BRIAN_FLAGS", "native"),
+           "goal_ratio": 0.9, "flags": os.environ.get("MLMP_BRIAN_FLAGS", FLAG_SETS[0]),
            "compiler": compiler(), "load_average": {"before": load_before,
                                                     "after": os.getloadavg()}}
     if args.memory:
