@@ -121,7 +121,9 @@ def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None
         ``t`` (s) and one array (samples, neurons) per ``"POP.var"``; plus
         ``energy`` (per joint, eq. 14) and ``final`` (state at the end).
     """
-    from brian2 import Network, StateMonitor, second
+    from brian2 import StateMonitor, second
+
+    from mlmp_brian.periodic_network import PeriodicNetwork
     dt = float(cpg.spec.dt / second)
     rg = cpg.groups["RG"]
     joint = cpg.groups["JOINT"]
@@ -139,7 +141,7 @@ def run_network(cpg, duration, pulses=(), record=(), record_dt=None, report=None
         monitors[f"{pop}.{var}"] = StateMonitor(
             g, var, record=True, **on_clock(g, record_dt or dt),
             name=f"mon_{pop.lower()}_{var}")
-    net = Network(*cpg.objects, *ops, *monitors.values())
+    net = PeriodicNetwork(*cpg.objects, *ops, *monitors.values())
     joint.angle_prev = joint.posture[:]
     net.run(duration * second, report=report, namespace={})
     out = {}

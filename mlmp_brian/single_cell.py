@@ -45,7 +45,9 @@ def simulate_cell(params=None, duration=30.0, pulses=(), model="rowat_selverston
     dict
         ``t`` (s), and for each state variable of the model an array (samples, n).
     """
-    from brian2 import Network, NeuronGroup, StateMonitor, second
+    from brian2 import NeuronGroup, StateMonitor, second
+
+    from mlmp_brian.periodic_network import PeriodicNetwork
     from mlmp_brian import engine
     from mlmp_brian.simulate import attach_stimulus, on_clock
     from mlmp_brian.stateupdater_cache import cached_method
@@ -72,7 +74,7 @@ def simulate_cell(params=None, duration=30.0, pulses=(), model="rowat_selverston
     drive = attach_stimulus(g, list(pulses), duration, dt, channels=np.zeros(n, dtype=int))
     state = list(m.state) or [m.output]
     mon = StateMonitor(g, state, record=True, **on_clock(g, record_dt or dt), name="cell_mon")
-    net = Network(g, drive, mon)
+    net = PeriodicNetwork(g, drive, mon)
     net.run(duration * second, namespace={})
     out = {"t": np.asarray(mon.t / second)}
     for v in state:
