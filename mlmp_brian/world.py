@@ -43,6 +43,21 @@ TERRAIN_HALF_WIDTH = 5.0
 TERRAIN_HALF_THICKNESS = 0.1
 
 
+
+def _sole_corners(foot):
+    """The sole rectangle's corners (4, 3) in the foot's frame (m), counter-clockwise."""
+    side = 1.0 if foot == 0 else -1.0
+    hl, hw = nao_model.SOLE_LENGTH / 2, nao_model.SOLE_WIDTH / 2
+    cx, cy = nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y
+    corners = np.array([[cx - hl, cy - hw], [cx + hl, cy - hw], [cx + hl, cy + hw],
+                        [cx - hl, cy + hw]])
+    return np.column_stack([corners, np.full(4, -nao_model.FOOT_HEIGHT)])
+
+
+#: each foot's sole corners in its own frame (left, right): read at every tick
+_SOLE_CORNERS = (_sole_corners(0), _sole_corners(1))
+
+
 def rotation(quaternion):
     """The rotation matrix (3, 3) of a PyBullet quaternion (x, y, z, w)."""
     return np.array(p.getMatrixFromQuaternion(quaternion)).reshape(3, 3)
@@ -362,13 +377,7 @@ class Robot:
         Counter-clockwise seen from above while the sole faces the ground.
         """
         pos, rot = self.foot_pose(foot) if pose is None else pose
-        side = 1.0 if foot == 0 else -1.0
-        hl, hw = nao_model.SOLE_LENGTH / 2, nao_model.SOLE_WIDTH / 2
-        cx, cy = nao_model.SOLE_CENTER_X, side * nao_model.SOLE_CENTER_Y
-        corners = np.array([[cx - hl, cy - hw], [cx + hl, cy - hw], [cx + hl, cy + hw],
-                            [cx - hl, cy + hw]])
-        local = np.column_stack([corners, np.full(4, -nao_model.FOOT_HEIGHT)])
-        return pos + local @ rot.T
+        return pos + _SOLE_CORNERS[foot] @ rot.T
 
     def torso_frame(self, com, orientation):
         """The torso frame's origin (m) and rotation, from its CoM and orientation."""

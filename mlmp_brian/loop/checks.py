@@ -36,7 +36,9 @@ def body_problem(sensors, last, first, control_dt):
     if not (math.isfinite(s.q.sum() + s.com.sum())
             or np.all(np.isfinite(s.q)) and np.all(np.isfinite(s.com))):
         return "non-finite values in the body state"
-    speed = math.dist(s.base_position, last.base_position) / control_dt
-    if math.dist(s.com[:2], first.com[:2]) > MAX_DISTANCE or speed > MAX_SPEED:
+    # in Python floats (cheaper than NumPy's scalars at every tick)
+    speed = math.dist(s.base_position.tolist(), last.base_position.tolist()) / control_dt
+    (x, y, _), (x0, y0, _) = s.com.tolist(), first.com.tolist()
+    if math.hypot(x - x0, y - y0) > MAX_DISTANCE or speed > MAX_SPEED:
         return "the body exploded (torso speed or distance out of bounds)"
     return None
