@@ -185,8 +185,8 @@ class DescendingController:
     @staticmethod
     def _targets(spec, groups, controls):
         """[(array, cell indices, control of each cell, is PF alpha_MLR)]: every array
-        the controls write, each in one indexing per tick.  A cell two controls name
-        takes the later one's value, as if each control were written in turn."""
+        the controls write, each in one indexing per tick (no two controls share a
+        cell: the file's checker refuses it, ``network_descending._check_overlap``)."""
         cells = {}                       # (pop, name) -> {cell: control index}
         for k, control in enumerate(controls):
             for pop, j, name in cells_of(spec, control, spec.path, "descending"):
