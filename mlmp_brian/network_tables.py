@@ -19,7 +19,7 @@ from mlmp_brian.validate import (check_keys, choice, flag, get_flag, get_number,
 
 _RESET_KEYS = {"amplitude", "duration", "start", "min_interval", "landing_left",
                "start_delay", "at_landing"}
-_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope", "sustained",
+_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope", "rise_min_vertical", "sustained",
                  "mirror_by_load", "pulse", "pulse_duration", "patterns", "joints", "resume"}
 #: ``resume``'s keys and defaults (s, deg, deg/s, share of the load, s, s; ramp None: the
 #: ``[startup]`` ramp's)
@@ -118,7 +118,9 @@ def read_program(raw, name, joints, models, src):
     Returns ``enabled``, ``trigger`` (a signal of :data:`~mlmp_brian.signals.TRIGGER_SIGNALS`),
     ``threshold`` (m/s^2 on the mean over ``window`` s), ``rise`` (m/s^2 within a tick, or
     None), ``rise_max_slope`` (deg: the rise receptor is off while the descending
-    controller's slope estimate is steeper, or None), ``sustained`` (``{level, duration}`` or None), ``pulse`` and ``pulse_duration``
+    controller's slope estimate is steeper, or None), ``rise_min_vertical`` (m/s^2:
+    the rise receptor is off while the accelerometer's upward reading is lower, or
+    None), ``sustained`` (``{level, duration}`` or None), ``pulse`` and ``pulse_duration``
     (model units, s), ``patterns`` and ``joints`` (name -> (pattern, direction, PF
     parameters, SN parameters by role)); ``mirrored_joints`` is ``joints`` with left and
     right swapped when ``mirror_by_load`` (else None).
@@ -149,6 +151,13 @@ def read_program(raw, name, joints, models, src):
                              f"{where}.rise_max_slope")
         rise_max_slope = get_number(raw, "rise_max_slope", src, where, positive=True,
                                     unit="deg")
+    rise_min_vertical = None
+    if "rise_min_vertical" in raw:
+        if rise is None:
+            raise InputError("rise_min_vertical gates the rise receptor: it needs rise", src,
+                             f"{where}.rise_min_vertical")
+        rise_min_vertical = get_number(raw, "rise_min_vertical", src, where, positive=True,
+                                       unit="m/s^2")
     sustained = None
     if "sustained" in raw:     # the reading above `level` on every tick for `duration` s
         w = f"{where}.sustained"
@@ -171,7 +180,7 @@ def read_program(raw, name, joints, models, src):
            (("threshold", 4.0), ("window", 0.1), ("pulse", 2.0), ("pulse_duration", 0.05))}
     return {"name": name, "enabled": enabled, "trigger": trigger,
             "threshold": num["threshold"], "rise": rise, "rise_max_slope": rise_max_slope,
-            "sustained": sustained, "resume": resume,
+            "rise_min_vertical": rise_min_vertical, "sustained": sustained, "resume": resume,
             "mirrored_joints": mirrored, "window": num["window"], "pulse": num["pulse"],
             "pulse_duration": num["pulse_duration"], "patterns": patterns, "joints": settings}
 

@@ -65,6 +65,8 @@ SIGNALS = {sig.name: sig for sig in (
            lambda s, _: float(s.accel[0])),
     Signal("accel_y", "m/s^2", "leftward specific force in the torso frame",
            lambda s, _: float(s.accel[1])),
+    Signal("accel_z", "m/s^2", "upward specific force in the torso frame (about 9.81 "
+           "standing, about 0 in free fall)", lambda s, _: float(s.accel[2])),
 )}
 
 #: the signals a motor program's trigger may read (the accelerometer)

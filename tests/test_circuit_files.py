@@ -38,6 +38,10 @@ CHANGED_FOR_ISSUE_20 = {
     "programs.recovery.rise_max_slope": "the recovery trigger's rise receptor off on slopes "
                                         "(it fired on the steps' jolts there; "
                                         "docs/lab-notes/2026-12-17-uphill.md)",
+    "programs.recovery.rise_min_vertical": "the rise receptor off while the torso drops "
+                                           "in near free fall (false triggers on flat "
+                                           "ground; docs/lab-notes/"
+                                           "2026-12-22-trigger-and-speed.md)",
 }
 #: the same for nao_walking_paper against the e5e3ad9 nao_walking (renamed, no other change)
 CHANGED_FOR_THE_RENAME = {
@@ -95,6 +99,7 @@ def reference(name):
     ref = json.loads(json.dumps(REFERENCE[name]))
     for program in ref["programs"].values():     # a key the format gained after e5e3ad9
         program.setdefault("rise_max_slope", None)
+        program.setdefault("rise_min_vertical", None)
         program.setdefault("resume", None)
     for j in ref["joints"]:
         extra = j.pop("extra")
@@ -321,6 +326,8 @@ def test_a_child_overrides_one_side_and_may_remove_a_program(tmp_path):
     # the slope gate of a rise receptor the program does not have, a negative gate
     ("[programs.p]\nrise_max_slope = 4.0\n", "programs.p.rise_max_slope", "needs rise"),
     ("[programs.p]\nrise = 7.5\nrise_max_slope = -4.0\n", "programs.p.rise_max_slope", ""),
+    ("[programs.p]\nrise_min_vertical = 3.0\n", "programs.p.rise_min_vertical", "needs rise"),
+    ("[programs.p]\nrise = 7.5\nrise_min_vertical = 0\n", "programs.p.rise_min_vertical", ""),
     # the return to walking: unknown keys, bad values, a load share no two feet can carry
     ("[programs.p]\nresume = { wait = 1.0 }\n", "programs.p.resume.wait", "unknown"),
     ("[programs.p]\nresume = 2.0\n", "programs.p.resume", "expected"),

@@ -336,6 +336,28 @@ def test_the_slope_estimate_gates_the_rise_receptor_only():
     assert [trig.step(v, rise_on=False) for v in (0.0, 5.0, 0.0)] == [False] * 3
 
 
+def test_the_upward_reading_gates_the_rise_receptor_only():
+    """Under ``rise_min_vertical`` upwards (the torso dropping after a bounce) a jump does
+    not switch, a sustained push still does; with the body's weight on it the rise counts."""
+    gated = dict(PROGRAM, threshold=1e9, rise=3.0, rise_min_vertical=3.0,
+                 sustained={"level": 2.0, "duration": 0.03})
+
+    def readings(forward, up):
+        return [reading(accel=np.array([a, 0.0, z])) for a, z in zip(forward, up)]
+
+    def switched(rs):
+        sw = switch_setup(gated)[0]
+        return [k for k, s in enumerate(rs) if sw.step(s, QUIET_START + DT * (k + 1), 0.0)]
+    assert switched(readings((0.0, 5.0, 0.0, 0.0), (9.8, 9.8, 9.8, 9.8))) == [1]
+    assert switched(readings((0.0, 5.0, 0.0, 0.0), (9.8, 3.0, 9.8, 9.8))) == [1]   # boundary
+    assert switched(readings((0.0, 5.0, 0.0, 0.0), (9.8, 0.9, 9.8, 9.8))) == []
+    assert switched(readings((0.0, 5.0, 5.0, 5.0), (9.8, 0.9, 0.9, 0.9))) == [3]   # sustained
+    assert switched(readings((0.0, 5.0, 0.0, 0.0), (9.8, 0.9, 9.8, 9.8))) == []
+    ungated = switch_setup(dict(gated, rise_min_vertical=None))[0]
+    assert ungated.step(readings((5.0,), (0.9,))[0], QUIET_START + DT, 0.0) is False  # 1st tick
+    assert ungated.step(readings((10.0,), (0.9,))[0], QUIET_START + 2 * DT, 0.0) is True
+
+
 def test_sustained_trigger_needs_every_tick_above_its_level():
     prog = dict(PROGRAM, threshold=1e9, sustained={"level": 2.0, "duration": 0.03})
     assert fire_ticks(prog, [3, 3, 0, 3, 3, 3, 3]) == [5, 6]

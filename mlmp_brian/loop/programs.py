@@ -12,7 +12,12 @@ The rise receptor may be gated by the descending controller's slope estimate
 (``rise_max_slope``): on a slope a step's jolt rises as fast as a push's onset
 (docs/lab-notes/2026-12-17-uphill.md), so there only the window mean and the
 sustained level may switch, as the supraspinal level sets a reflex's gain by
-the task.
+the task.  It may also be gated by the accelerometer's own upward reading
+(``rise_min_vertical``): a push presses the standing body sideways or forwards
+while its weight stays on the feet (9.81 m/s^2 upwards, give or take the
+step), whereas the one-tick forward jolts that fired on flat ground came as the
+torso dropped in near free fall after a bounce (0.9 and 1.3 m/s^2 upwards;
+docs/lab-notes/2026-12-22-trigger-and-speed.md).
 
 A program with a ``resume`` table hands the body back to the walking pattern
 (:class:`Upright`): once the body has stood upright on both feet for ``hold`` s,
@@ -185,14 +190,13 @@ class ProgramSwitch:
     def step(self, sensors, t, slope=None):
         """Feed the trigger the tick's reading; switch if it fires (after the quiet
         start, once).  ``slope``: the descending controller's slope estimate (deg),
-        None without one; steeper than the program's ``rise_max_slope``, the rise
-        receptor is off.  Returns whether it switched."""
+        None without one; steeper than the program's ``rise_max_slope``, or the
+        upward reading under its ``rise_min_vertical``, the rise receptor is off.
+        Returns whether it switched."""
         if self.program is None:
             return False
         value = SIGNALS[self.program["trigger"]].read(sensors, None)
-        gate = self.program.get("rise_max_slope")
-        fired = self.trigger.step(value, rise_on=gate is None or slope is None
-                                  or abs(slope) <= gate)
+        fired = self.trigger.step(value, rise_on=self._rise_on(sensors, slope))
         if self.active:
             if self._blend is not None:
                 self._hand_back(t)
@@ -205,6 +209,15 @@ class ProgramSwitch:
             self.switch(self.program, sensors, t)
             return True
         return False
+
+    def _rise_on(self, sensors, slope):
+        """Whether the rise receptor may fire now: the slope estimate within
+        ``rise_max_slope`` and the upward reading at least ``rise_min_vertical``."""
+        steep = self.program.get("rise_max_slope")
+        if steep is not None and slope is not None and abs(slope) > steep:
+            return False
+        low = self.program.get("rise_min_vertical")
+        return low is None or SIGNALS["accel_z"].read(sensors, None) >= low
 
     def walk_again(self, t):
         """Begin handing back to walking at ``t`` (s).
