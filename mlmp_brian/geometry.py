@@ -66,8 +66,9 @@ def point_in_polygon(pt, poly):
     # a point clearly outside the bounding box is outside (the common case in a walk's
     # tick, and far cheaper than building the path)
     x, y = float(pt[0]), float(pt[1])
-    lo, hi = poly.min(axis=0) - _BOX_MARGIN, poly.max(axis=0) + _BOX_MARGIN
-    if not (lo[0] <= x <= hi[0] and lo[1] <= y <= hi[1]):
+    xs, ys = poly.T.tolist()            # Python floats: cheaper than NumPy at every tick
+    if not (min(xs) - _BOX_MARGIN <= x <= max(xs) + _BOX_MARGIN
+            and min(ys) - _BOX_MARGIN <= y <= max(ys) + _BOX_MARGIN):
         return False
     path = Path(np.vstack([poly, poly[:1]]), closed=True)
     # matplotlib widens a counter-clockwise path by radius / 2 on each side
