@@ -144,20 +144,8 @@ def read_program(raw, name, joints, models, src):
     rise = None
     if "rise" in raw:
         rise = get_number(raw, "rise", src, where, positive=True, unit="m/s^2")
-    rise_max_slope = None
-    if "rise_max_slope" in raw:
-        if rise is None:
-            raise InputError("rise_max_slope gates the rise receptor: it needs rise", src,
-                             f"{where}.rise_max_slope")
-        rise_max_slope = get_number(raw, "rise_max_slope", src, where, positive=True,
-                                    unit="deg")
-    rise_min_vertical = None
-    if "rise_min_vertical" in raw:
-        if rise is None:
-            raise InputError("rise_min_vertical gates the rise receptor: it needs rise", src,
-                             f"{where}.rise_min_vertical")
-        rise_min_vertical = get_number(raw, "rise_min_vertical", src, where, positive=True,
-                                       unit="m/s^2")
+    rise_max_slope = _rise_gate(raw, "rise_max_slope", "deg", rise, src, where)
+    rise_min_vertical = _rise_gate(raw, "rise_min_vertical", "m/s^2", rise, src, where)
     sustained = None
     if "sustained" in raw:     # the reading above `level` on every tick for `duration` s
         w = f"{where}.sustained"
@@ -183,6 +171,16 @@ def read_program(raw, name, joints, models, src):
             "rise_min_vertical": rise_min_vertical, "sustained": sustained, "resume": resume,
             "mirrored_joints": mirrored, "window": num["window"], "pulse": num["pulse"],
             "pulse_duration": num["pulse_duration"], "patterns": patterns, "joints": settings}
+
+
+def _rise_gate(raw, key, unit, rise, src, where):
+    """A gate of the rise receptor (``rise_max_slope``, ``rise_min_vertical``): a
+    positive number in ``unit``, or None when absent; it needs ``rise``."""
+    if key not in raw:
+        return None
+    if rise is None:
+        raise InputError(f"{key} gates the rise receptor: it needs rise", src, f"{where}.{key}")
+    return get_number(raw, key, src, where, positive=True, unit=unit)
 
 
 def _program_resume(raw, src, where):
