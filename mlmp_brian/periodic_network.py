@@ -80,11 +80,11 @@ class PeriodicNetwork(Network):
         start = int(base.variables["timestep"].get_value()[0])
         arrays = {c: (c.variables["timestep"].get_value(), c.variables["t"].get_value(),
                       c.variables["dt"].get_value()) for c in multiples}
-        active = [obj for obj in objects if obj.active]
+        calls_of = [(obj, _callables(obj)) for obj in objects if obj.active]
         steps = []
         for i in range(math.lcm(*multiples.values())):
             due = {c for c, k in multiples.items() if (start + i) % k == 0}
-            calls = [f for obj in active if obj.clock in due for f in _callables(obj)]
+            calls = [f for obj, fs in calls_of if obj.clock in due for f in fs]
             steps.append((calls, [arrays[c] for c in due]))
         return steps
 

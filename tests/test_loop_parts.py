@@ -352,7 +352,6 @@ def test_the_upward_reading_gates_the_rise_receptor_only():
     assert switched(readings((0.0, 5.0, 0.0, 0.0), (9.8, 3.0, 9.8, 9.8))) == [1]   # boundary
     assert switched(readings((0.0, 5.0, 0.0, 0.0), (9.8, 0.9, 9.8, 9.8))) == []
     assert switched(readings((0.0, 5.0, 5.0, 5.0), (9.8, 0.9, 0.9, 0.9))) == [3]   # sustained
-    assert switched(readings((0.0, 5.0, 0.0, 0.0), (9.8, 0.9, 9.8, 9.8))) == []
     ungated = switch_setup(dict(gated, rise_min_vertical=None))[0]
     assert ungated.step(readings((5.0,), (0.9,))[0], QUIET_START + DT, 0.0) is False  # 1st tick
     assert ungated.step(readings((10.0,), (0.9,))[0], QUIET_START + 2 * DT, 0.0) is True

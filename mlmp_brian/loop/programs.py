@@ -175,6 +175,8 @@ class ProgramSwitch:
         self.ramp, self.pulses, self.enabled = ramp, pulses, enabled
         self._sn_index = {(jj, s.name): n for n, (jj, s) in enumerate(sensors)}
         self.trigger = Trigger(program, control_dt) if program is not None else None
+        self._rise_gates = ((program.get("rise_max_slope"), program.get("rise_min_vertical"))
+                            if program is not None else (None, None))
         resume = program.get("resume") if program is not None else None
         self.upright = Upright(resume, control_dt) if resume is not None else None
         self.switched_at = None
@@ -213,10 +215,9 @@ class ProgramSwitch:
     def _rise_on(self, sensors, slope):
         """Whether the rise receptor may fire now: the slope estimate within
         ``rise_max_slope`` and the upward reading at least ``rise_min_vertical``."""
-        steep = self.program.get("rise_max_slope")
+        steep, low = self._rise_gates
         if steep is not None and slope is not None and abs(slope) > steep:
             return False
-        low = self.program.get("rise_min_vertical")
         return low is None or SIGNALS["accel_z"].read(sensors, None) >= low
 
     def walk_again(self, t):
