@@ -68,6 +68,7 @@ from mlmp_brian.loop.phase_reset import PhaseReset
 from mlmp_brian.loop.programs import ProgramSwitch
 from mlmp_brian.loop.pulses import Pulses
 from mlmp_brian.perturbations import BALL_DISTANCE_M, BALL_RADIUS_M
+from mlmp_brian.recording import SAMPLED
 from mlmp_brian.loop.schedule import Schedule, ScheduleEntry, parse_schedule  # noqa: F401 (API)
 from mlmp_brian.loop.sensor_map import SensorMap
 from mlmp_brian.loop.startup import StartupRamp
@@ -171,7 +172,8 @@ class ClosedLoop:
             # the NAO joints first: a bad name is an error before any Brian2 object exists
             self.motor = MotorMap(spec, self.body.index)
             self._check_schedule()       # before any Brian2 object exists, as a bad name
-            self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop")
+            self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop",
+                             samples=SAMPLED.values())
             self._parts(spec.reset, spec.startup, _recovery_program(spec))
             self._prepare(recorder)
         except BaseException:
@@ -237,6 +239,7 @@ class ClosedLoop:
             self.recorded.update({"descending_slope_deg": self.descending.estimator.state,
                                   "descending_controls": self.descending.values})
         self.recorder = recorder or self._recorder()
+        self.recorder.sample_from(self.cpg.groups)
         self.tick_count = 0
         self.failure = None
         self.fell_at = None
@@ -382,10 +385,11 @@ class ClosedLoop:
         # on the static layers' clock (the control tick's): one clock less to schedule
         @network_operation(clock=self.cpg.static_clock, when="start", name="body_coupling")
         def coupling():
+            self.recorder.take_samples()      # the tick before's PF, MN, rho
             if before_tick is None or before_tick():
                 self.tick()
 
-        self.net = PeriodicNetwork(*self.cpg.objects, coupling, *self.recorder.monitors(self.cpg.groups))
+        self.net = PeriodicNetwork(*self.cpg.objects, coupling)
         self._progress = progress
         n_ticks = int(round(self.config.duration / cdt))
         # the heap built so far (Brian2, PyBullet, NumPy, the plots' modules) is left out

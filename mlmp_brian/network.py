@@ -63,7 +63,7 @@ class CPG:
         setattr(self.groups[pop], name, values)
 
 
-def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
+def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg", samples=()):
     """Turn a network spec into Brian2 objects.
 
     Parameters
@@ -79,6 +79,14 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
         the network's dt.  The closed loop uses the control tick.
     name : str
         Prefix of the Brian2 object names.
+    samples : sequence of (population, variable)
+        Values to keep at every step of the static clock (typically subexpressions,
+        e.g. ``("PF", "PF")``): each gets a state variable ``<variable>_sample`` in
+        its group, set at the start of the step after the network operations
+        (``when="start", order=1``) and before the layers update.  A recording
+        reads that array in the next step; one small code object per group costs
+        less per step than a ``StateMonitor``, whose dynamic arrays grow through
+        Python at every sample.
 
     Returns
     -------
@@ -93,7 +101,7 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
     # one SN neuron per (joint, sensor), replicated
     sensors = [(r * J + k, s) for r in range(replicas) for k, j in enumerate(spec.joints)
                for s in j.sensors.values()]
-    groups = _groups(spec, replicas, sensors, clocks, name)
+    groups = _groups(spec, replicas, sensors, clocks, name, samples)
     conns = _connections(spec, replicas, sensors, open_loop)
     synapses, counts = _synapses(spec, groups, conns, clocks, name)
     for pop in ("PF", "MN"):
@@ -103,9 +111,10 @@ def build(spec, replicas=1, open_loop=True, static_dt=None, name="cpg"):
     return CPG(spec, replicas, groups, synapses, sensors, objects, clocks)
 
 
-def _groups(spec, replicas, sensors, clocks, name):
+def _groups(spec, replicas, sensors, clocks, name, samples=()):
     """One NeuronGroup per population, with the parameter values and postures set:
-    the model file's defaults, then network-wide values, then per joint."""
+    the model file's defaults, then network-wide values, then per joint; and the
+    ``samples`` (see :func:`build`)."""
     from brian2 import NeuronGroup
     from mlmp_brian.stateupdater_cache import cached_method
 
@@ -119,6 +128,8 @@ def _groups(spec, replicas, sensors, clocks, name):
             extra.append("side : 1 (constant)  # +1 extensor cell, -1 flexor cell")
         if pop == "RG":
             extra.append("stim_channel : integer (constant)")
+        sampled = [var for p, var in samples if p == pop]
+        extra += [f"{var}_sample : 1  # {var} at the last static step" for var in sampled]
         clock = clocks[0] if pop == "RG" else clocks[1]
         method = cached_method(spec.method if pop == "RG" else "euler")
         try:
@@ -128,6 +139,10 @@ def _groups(spec, replicas, sensors, clocks, name):
             raise InputError(f"cannot build population {pop}: {_first_line(exc)}",
                              model.path, "[equations]") from None
         groups[pop] = g
+        if sampled:
+            g.run_regularly("\n".join(f"{var}_sample = {var}" for var in sampled),
+                            clock=clocks[1], when="start", order=1,
+                            name=f"{name}_{pop.lower()}_samples")
         if POPULATIONS[pop]:
             g.side = np.tile([1.0, -1.0], N)
         for pname, default in model.parameters.items():

@@ -3,9 +3,10 @@
 Arrays are preallocated for the whole run (``float32``, one row per control
 tick), so memory is fixed when the run starts (about 1 kB per tick for the
 12-joint walking network, 25 MB for 250 s) and nothing grows during the run.
-The subexpressions PF, MN and the SN outputs rho are sampled by Brian2
-``StateMonitor`` objects on the control clock (code generated, not read through
-the group in Python).  :meth:`Recorder.save` writes one compressed NumPy
+The subexpressions PF, MN and the SN outputs rho are sampled in the network by
+generated code (``build(samples=...)``: a ``<variable>_sample`` array per group,
+set once per control tick after the network operation) and copied into the row
+of their tick at the start of the next one (:meth:`Recorder.take_samples`).  :meth:`Recorder.save` writes one compressed NumPy
 archive (``.npz``, readable with ``numpy.load``), also for a run that stopped
 early: it keeps the ticks up to that moment.
 """
@@ -20,6 +21,8 @@ BODY_FIELDS = {"fsr": (2, 4), "contact": (2,), "torso_rpy": (3,), "gyro": (3,),
 #: the simulator's ground truth recorded at every tick (deg): the slope of the ground
 #: under the CoM, for plots and evaluation only -- no part of the loop reads it
 TRUTH_FIELD = "true_slope_deg"
+#: the network values sampled by generated code: recording key -> (population, variable)
+SAMPLED = {"PF": ("PF", "PF"), "MN": ("MN", "MN"), "SN_rho": ("SN", "rho")}
 
 
 class Recorder:
@@ -56,20 +59,29 @@ class Recorder:
             self.data[key] = np.zeros((n,) + shape, np.bool_ if key == "contact" else f)
         self.data[TRUTH_FIELD] = np.full(n, np.nan, f)
         self.meta = dict(meta)
-        self._monitors = None
+        self._samples = []          # (recorded rows, the network's sample array)
+        self._pending = False       # the last recorded row still waits for its samples
 
-    def monitors(self, groups):
-        """Brian2 monitors of the subexpressions (PF, MN, SN rho) on the control clock.
+    def sample_from(self, groups):
+        """Record the :data:`SAMPLED` values from the ``<variable>_sample`` arrays of
+        ``groups`` (population name -> Brian2 group, built with
+        ``build(samples=SAMPLED.values())``)."""
+        for key, (pop, var) in SAMPLED.items():
+            values = groups[pop].variables[f"{var}_sample"].get_value()
+            self.data[key] = np.zeros((self.capacity, len(values)), np.float32)
+            self._samples.append((self.data[key], values))
 
-        ``groups``: population name -> Brian2 group (``CPG.groups``)."""
-        from brian2 import StateMonitor
-        from mlmp_brian.simulate import on_clock
-        self._monitors = {
-            key: StateMonitor(groups[pop], var, record=True,
-                              **on_clock(groups[pop], self.control_dt), name=name)
-            for key, pop, var, name in (("PF", "PF", "PF", "rec_pf"), ("MN", "MN", "MN", "rec_mn"),
-                                        ("SN_rho", "SN", "rho", "rec_sn"))}
-        return list(self._monitors.values())
+    def take_samples(self):
+        """Copy the network's samples into the last recorded row, if it waits for them.
+
+        Called at the start of every control tick, before anything can stop it (the
+        samples of the tick before are then in the network's arrays), and by
+        :meth:`finish`."""
+        if self._pending:
+            k = self.n - 1
+            for rows, values in self._samples:
+                rows[k] = values
+            self._pending = False
 
     def record(self, sensors, targets, network, true_slope_deg=np.nan):
         """Store one tick: the body's ``sensors`` (time s, joint angles rad, ...),
@@ -90,18 +102,11 @@ class Recorder:
             d[key][k] = getattr(sensors, key)
         d[TRUTH_FIELD][k] = true_slope_deg
         self.n += 1
+        self._pending = bool(self._samples)
 
     def finish(self):
-        """Copy the monitors' samples (aligned to the recorded ticks)."""
-        if self._monitors is None:
-            return
-        for key, mon in self._monitors.items():
-            var = {"PF": "PF", "MN": "MN", "SN_rho": "rho"}[key]
-            values = np.asarray(getattr(mon, var), dtype=np.float32).T
-            out = np.zeros((self.capacity, values.shape[1]), np.float32)
-            m = min(len(values), self.n)
-            out[:m] = values[:m]
-            self.data[key] = out
+        """Take the last recorded tick's samples (at the end of a run)."""
+        self.take_samples()
 
     def arrays(self):
         """The recorded ticks as a dict of arrays (views, no copy)."""
