@@ -19,6 +19,7 @@ the end time, the clocks' ``t``/``timestep`` and ``after_run`` behave as there.
 Anything else (a report, profiling, clocks that do not divide, a device other
 than the runtime one) is left to Brian2's own loop.
 """
+import functools
 import gc
 import math
 import time
@@ -48,8 +49,7 @@ def _callables(obj):
             continue
         block = compiled.get("run")
         if block is not None:                       # None: an empty block, nothing to call
-            namespace = codeobj.namespace
-            calls.append(lambda main=block.main, ns=namespace: main(ns))
+            calls.append(functools.partial(block.main, codeobj.namespace))
     return calls
 
 
@@ -76,10 +76,12 @@ class PeriodicNetwork(Network):
 
     @staticmethod
     def _steps(objects, base, multiples):
-        """[(calls, clock arrays to advance)] for each step of the period."""
+        """[(calls, clocks to advance)] for each step of the period; a clock to advance
+        is ``[timestep array, t array, dt (float), its timestep (int)]``."""
         start = int(base.variables["timestep"].get_value()[0])
-        arrays = {c: (c.variables["timestep"].get_value(), c.variables["t"].get_value(),
-                      c.variables["dt"].get_value()) for c in multiples}
+        arrays = {c: [c.variables["timestep"].get_value(), c.variables["t"].get_value(),
+                      float(c.variables["dt"].get_value()[0]),
+                      int(c.variables["timestep"].get_value()[0])] for c in multiples}
         calls_of = [(obj, _callables(obj)) for obj in objects if obj.active]
         steps = []
         for i in range(math.lcm(*multiples.values())):
@@ -126,9 +128,10 @@ class PeriodicNetwork(Network):
                 calls, advance = steps[n % period]
                 for call in calls:
                     call()
-                for ts, t, dt in advance:
-                    ts[0] += 1
-                    t[0] = ts[0] * dt[0]
+                for clock in advance:               # as Brian2: t = timestep * dt
+                    step = clock[3] = clock[3] + 1
+                    clock[0][0] = step
+                    clock[1][0] = step * clock[2]
         finally:
             Network._globally_running = False
         end_time = time.time()
