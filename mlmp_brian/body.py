@@ -397,7 +397,9 @@ class NaoBody(DisturbedBody):
         """Angle (deg) between the torso's z axis and the vertical (``sensors``: as above)."""
         orientation = (p.getBasePositionAndOrientation(self.robot_id, **self._kw)[1]
                        if sensors is None else sensors.base_orientation)
-        return math.degrees(math.acos(max(-1.0, min(1.0, rotation(orientation)[2, 2]))))
+        # the rotation's z-z entry (row-major [8]), without building the matrix
+        zz = p.getMatrixFromQuaternion(orientation)[8]
+        return math.degrees(math.acos(max(-1.0, min(1.0, zz))))
 
     def fell(self, sensors=None):
         """True if the torso is lower than :data:`FALL_HEIGHT` or tilted over

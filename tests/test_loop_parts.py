@@ -1,14 +1,17 @@
 """The closed loop's parts, each built and stepped on its own (plain arrays, no PyBullet)."""
+import math
 from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from hypothesis import example, given, settings
+from hypothesis import strategies as st
 
 from mlmp_brian.errors import InputError
 from mlmp_brian.loop.checks import MAX_MEMBRANE, body_problem, network_problem
 from mlmp_brian.loop.motor_map import LayerOutput, MotorMap
 from mlmp_brian.loop.phase_reset import MIN_SWING, PhaseReset
-from mlmp_brian.loop.programs import QUIET_START, ProgramSwitch, Trigger
+from mlmp_brian.loop.programs import QUIET_START, ProgramSwitch, Trigger, numpy_mean
 from mlmp_brian.loop.pulses import Pulses
 from mlmp_brian.loop.schedule import Schedule, ScheduleEntry, parse_schedule
 from mlmp_brian.loop.sensor_map import SensorMap
@@ -355,6 +358,17 @@ def test_the_upward_reading_gates_the_rise_receptor_only():
     ungated = switch_setup(dict(gated, rise_min_vertical=None))[0]
     assert ungated.step(readings((5.0,), (0.9,))[0], QUIET_START + DT, 0.0) is False  # 1st tick
     assert ungated.step(readings((10.0,), (0.9,))[0], QUIET_START + 2 * DT, 0.0) is True
+
+
+@settings(max_examples=300, deadline=None)
+@given(st.lists(st.floats(-1e6, 1e6, allow_nan=False) | st.sampled_from([0.0, -0.0, 9.81]),
+                min_size=1, max_size=140))
+@example([-0.0] * 9)
+def test_the_trigger_window_mean_is_numpys_bit_for_bit(values):
+    """The window's mean in Python floats (every tick) equals NumPy's to the last bit,
+    below, at and past each of NumPy's block sizes (8 values, 128 values)."""
+    got, expected = numpy_mean(list(values)), float(np.mean(np.array(values)))
+    assert got == expected and math.copysign(1.0, got) == math.copysign(1.0, expected)
 
 
 def test_sustained_trigger_needs_every_tick_above_its_level():

@@ -38,7 +38,9 @@ def speed_term(control, speed):
     v = control["speed"]
     if v is None:
         return None
-    return float(np.interp(speed, v["at"], v["value" if control["slope"] is None else "factor"]))
+    # numpy.interp's value, in Python floats (during the speed's rise, at every tick)
+    return interp(float(speed), tuple(map(float, v["at"])),
+                  tuple(map(float, v["value" if control["slope"] is None else "factor"])))
 
 
 def interp(x, xp, fp):

@@ -38,6 +38,31 @@ from mlmp_brian.signals import SIGNALS
 QUIET_START = 1.0
 
 
+def numpy_mean(values):
+    """``float(numpy.mean(values))`` of a list of floats, computed in Python floats in
+    NumPy's order (its pairwise summation: eight partial sums from 8 values on), so
+    the same value to the last bit at a fraction of a NumPy call's cost (the trigger
+    averages its window at every tick).  Lists longer than 128 (where NumPy's
+    summation recurses) go to NumPy."""
+    n = len(values)
+    if n > 128:
+        return float(np.mean(values))
+    if n < 8:
+        total = 0.0
+        for x in values:
+            total += x
+    else:
+        r = values[:8]
+        end = n - n % 8
+        for i in range(8, end, 8):
+            for j in range(8):
+                r[j] += values[i + j]
+        total = ((r[0] + r[1]) + (r[2] + r[3])) + ((r[4] + r[5]) + (r[6] + r[7]))
+        for i in range(end, n):
+            total += values[i]
+    return (0.0 + total) / n            # NumPy adds the sum to its identity, 0.0
+
+
 class Trigger:
     """The three receptors of a motor program on one accelerometer reading.
 
@@ -64,7 +89,7 @@ class Trigger:
         if program["sustained"] is not None:
             self.level = program["sustained"]["level"]
             self._sustain_ticks = max(1, int(round(program["sustained"]["duration"] / control_dt)))
-        self._window = np.zeros(max(1, int(round(program["window"] / control_dt))))
+        self._window = [0.0] * max(1, int(round(program["window"] / control_dt)))
         self.mean = 0.0
         self._prev = 0.0
         self._above = 0            # consecutive ticks above the sustained level
@@ -73,8 +98,8 @@ class Trigger:
     def step(self, value, rise_on=True):
         """Take one tick's reading (m/s^2); returns whether any receptor fires
         (the rise receptor only if ``rise_on``)."""
-        self._window[self._ticks % len(self._window)] = value
-        self.mean = float(self._window.mean())
+        self._window[self._ticks % len(self._window)] = float(value)
+        self.mean = numpy_mean(self._window)
         rose = (rise_on and self.rise is not None and self._ticks > 0
                 and value - self._prev > self.rise)
         self._prev = value
