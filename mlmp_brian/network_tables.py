@@ -19,7 +19,7 @@ from mlmp_brian.validate import (check_keys, choice, flag, get_flag, get_number,
 
 _RESET_KEYS = {"amplitude", "duration", "start", "min_interval", "landing_left",
                "start_delay", "at_landing"}
-_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope", "rise_min_vertical", "sustained",
+_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope", "rise_min_vertical", "rise_min_level", "sustained",
                  "mirror_by_load", "pulse", "pulse_duration", "patterns", "joints", "resume"}
 #: ``resume``'s keys and defaults (s, deg, deg/s, share of the load, s, s; ramp None: the
 #: ``[startup]`` ramp's)
@@ -120,7 +120,8 @@ def read_program(raw, name, joints, models, src):
     None), ``rise_max_slope`` (deg: the rise receptor is off while the descending
     controller's slope estimate is steeper, or None), ``rise_min_vertical`` (m/s^2:
     the rise receptor is off while the accelerometer's upward reading is lower, or
-    None), ``sustained`` (``{level, duration}`` or None), ``pulse`` and ``pulse_duration``
+    None), ``rise_min_level`` (m/s^2: a rise counts only if the trigger's reading
+    reaches this level, or None), ``sustained`` (``{level, duration}`` or None), ``pulse`` and ``pulse_duration``
     (model units, s), ``patterns`` and ``joints`` (name -> (pattern, direction, PF
     parameters, SN parameters by role)); ``mirrored_joints`` is ``joints`` with left and
     right swapped when ``mirror_by_load`` (else None).
@@ -146,6 +147,7 @@ def read_program(raw, name, joints, models, src):
         rise = get_number(raw, "rise", src, where, positive=True, unit="m/s^2")
     rise_max_slope = _rise_gate(raw, "rise_max_slope", "deg", rise, src, where)
     rise_min_vertical = _rise_gate(raw, "rise_min_vertical", "m/s^2", rise, src, where)
+    rise_min_level = _rise_gate(raw, "rise_min_level", "m/s^2", rise, src, where)
     sustained = None
     if "sustained" in raw:     # the reading above `level` on every tick for `duration` s
         w = f"{where}.sustained"
@@ -168,13 +170,15 @@ def read_program(raw, name, joints, models, src):
            (("threshold", 4.0), ("window", 0.1), ("pulse", 2.0), ("pulse_duration", 0.05))}
     return {"name": name, "enabled": enabled, "trigger": trigger,
             "threshold": num["threshold"], "rise": rise, "rise_max_slope": rise_max_slope,
-            "rise_min_vertical": rise_min_vertical, "sustained": sustained, "resume": resume,
+            "rise_min_vertical": rise_min_vertical, "rise_min_level": rise_min_level,
+            "sustained": sustained, "resume": resume,
             "mirrored_joints": mirrored, "window": num["window"], "pulse": num["pulse"],
             "pulse_duration": num["pulse_duration"], "patterns": patterns, "joints": settings}
 
 
 def _rise_gate(raw, key, unit, rise, src, where):
-    """A gate of the rise receptor (``rise_max_slope``, ``rise_min_vertical``): a
+    """A gate of the rise receptor (``rise_max_slope``, ``rise_min_vertical``,
+    ``rise_min_level``): a
     positive number in ``unit``, or None when absent; it needs ``rise``."""
     if key not in raw:
         return None

@@ -42,6 +42,10 @@ CHANGED_FOR_ISSUE_20 = {
                                            "in near free fall (false triggers on flat "
                                            "ground; docs/lab-notes/"
                                            "2026-12-22-trigger-and-speed.md)",
+    "programs.recovery.rise_min_level": "a rise counts only up to a push's level (false "
+                                        "triggers under sensor noise and latency; the same "
+                                        "lab note)",
+    "programs.recovery.sustained": "the sustained receptor over 3 ticks, not 2 (the same)",
 }
 #: the same for nao_walking_paper against the e5e3ad9 nao_walking (renamed, no other change)
 CHANGED_FOR_THE_RENAME = {
@@ -100,6 +104,7 @@ def reference(name):
     for program in ref["programs"].values():     # a key the format gained after e5e3ad9
         program.setdefault("rise_max_slope", None)
         program.setdefault("rise_min_vertical", None)
+        program.setdefault("rise_min_level", None)
         program.setdefault("resume", None)
     for j in ref["joints"]:
         extra = j.pop("extra")
@@ -328,6 +333,8 @@ def test_a_child_overrides_one_side_and_may_remove_a_program(tmp_path):
     ("[programs.p]\nrise = 7.5\nrise_max_slope = -4.0\n", "programs.p.rise_max_slope", ""),
     ("[programs.p]\nrise_min_vertical = 3.0\n", "programs.p.rise_min_vertical", "needs rise"),
     ("[programs.p]\nrise = 7.5\nrise_min_vertical = 0\n", "programs.p.rise_min_vertical", ""),
+    ("[programs.p]\nrise_min_level = 3.0\n", "programs.p.rise_min_level", "needs rise"),
+    ("[programs.p]\nrise = 7.5\nrise_min_level = -1\n", "programs.p.rise_min_level", ""),
     # the return to walking: unknown keys, bad values, a load share no two feet can carry
     ("[programs.p]\nresume = { wait = 1.0 }\n", "programs.p.resume.wait", "unknown"),
     ("[programs.p]\nresume = 2.0\n", "programs.p.resume", "expected"),

@@ -360,6 +360,26 @@ def test_the_upward_reading_gates_the_rise_receptor_only():
     assert ungated.step(readings((10.0,), (0.9,))[0], QUIET_START + 2 * DT, 0.0) is True
 
 
+def test_a_rise_counts_only_up_to_the_level_it_needs():
+    """Under ``rise_min_level`` a rise from a backward dip to near zero (a jolted heel
+    strike, the end of a push from the front) does not switch; one to a push's level
+    does, at the level too; the sustained receptor is not gated."""
+    gated = dict(PROGRAM, threshold=1e9, rise=7.5, rise_min_level=3.0,
+                 sustained={"level": 6.0, "duration": 0.03})
+
+    def switched(forward, program=gated):
+        sw = switch_setup(program)[0]
+        return [k for k, a in enumerate(forward)
+                if sw.step(reading(accel=np.array([a, 0.0, 9.8])), QUIET_START + DT * (k + 1),
+                           0.0)]
+    assert switched((-6.0, 1.9, 0.0)) == []              # rose 7.9 to 1.9
+    assert switched((-9.3, 1.5, 0.0)) == []
+    assert switched((-4.0, 4.6, 0.0)) == [1]             # rose 8.6 to a push's 4.6
+    assert switched((-5.0, 3.0, 0.0)) == [1]             # the level itself
+    assert switched((-6.0, 1.9, 0.0), dict(gated, rise_min_level=None)) == [1]
+    assert switched((0.0, 7.0, 7.0, 7.0)) == [3]         # sustained, 3 ticks
+
+
 @settings(max_examples=300, deadline=None)
 @given(st.lists(st.floats(-1e6, 1e6, allow_nan=False) | st.sampled_from([0.0, -0.0, 9.81]),
                 min_size=1, max_size=140))

@@ -18,6 +18,10 @@ while its weight stays on the feet (9.81 m/s^2 upwards, give or take the
 step), whereas the one-tick forward jolts that fired on flat ground came as the
 torso dropped in near free fall after a bounce (0.9 and 1.3 m/s^2 upwards;
 docs/lab-notes/2026-12-22-trigger-and-speed.md).
+And it may ask the rise to reach a level (``rise_min_level``): a push from
+behind lifts the forward reading to a push's level within the tick, whereas the
+step's own rebound from a backward dip (a heel strike jolted by sensor noise or
+delay, or the end of a push from the front) rises as fast to near zero.
 
 A program with a ``resume`` table hands the body back to the walking pattern
 (:class:`Upright`): once the body has stood upright on both feet for ``hold`` s,
@@ -200,8 +204,9 @@ class ProgramSwitch:
         self.ramp, self.pulses, self.enabled = ramp, pulses, enabled
         self._sn_index = {(jj, s.name): n for n, (jj, s) in enumerate(sensors)}
         self.trigger = Trigger(program, control_dt) if program is not None else None
-        self._rise_gates = ((program.get("rise_max_slope"), program.get("rise_min_vertical"))
-                            if program is not None else (None, None))
+        self._rise_gates = (tuple(program.get(k) for k in ("rise_max_slope", "rise_min_vertical",
+                                                           "rise_min_level"))
+                            if program is not None else (None, None, None))
         resume = program.get("resume") if program is not None else None
         self.upright = Upright(resume, control_dt) if resume is not None else None
         self.switched_at = None
@@ -217,13 +222,14 @@ class ProgramSwitch:
     def step(self, sensors, t, slope=None):
         """Feed the trigger the tick's reading; switch if it fires (after the quiet
         start, once).  ``slope``: the descending controller's slope estimate (deg),
-        None without one; steeper than the program's ``rise_max_slope``, or the
-        upward reading under its ``rise_min_vertical``, the rise receptor is off.
+        None without one; steeper than the program's ``rise_max_slope``, the upward
+        reading under its ``rise_min_vertical`` or the trigger's reading under its
+        ``rise_min_level``, the rise receptor is off.
         Returns whether it switched."""
         if self.program is None:
             return False
         value = SIGNALS[self.program["trigger"]].read(sensors, None)
-        fired = self.trigger.step(value, rise_on=self._rise_on(sensors, slope))
+        fired = self.trigger.step(value, rise_on=self._rise_on(sensors, slope, value))
         if self.active:
             if self._blend is not None:
                 self._hand_back(t)
@@ -237,11 +243,14 @@ class ProgramSwitch:
             return True
         return False
 
-    def _rise_on(self, sensors, slope):
+    def _rise_on(self, sensors, slope, value):
         """Whether the rise receptor may fire now: the slope estimate within
-        ``rise_max_slope`` and the upward reading at least ``rise_min_vertical``."""
-        steep, low = self._rise_gates
+        ``rise_max_slope``, the upward reading at least ``rise_min_vertical`` and the
+        trigger's reading ``value`` at least ``rise_min_level``."""
+        steep, low, level = self._rise_gates
         if steep is not None and slope is not None and abs(slope) > steep:
+            return False
+        if level is not None and value < level:
             return False
         return low is None or SIGNALS["accel_z"].read(sensors, None) >= low
 
