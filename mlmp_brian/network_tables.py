@@ -19,8 +19,9 @@ from mlmp_brian.validate import (check_keys, choice, flag, get_flag, get_number,
 
 _RESET_KEYS = {"amplitude", "duration", "start", "min_interval", "landing_left",
                "start_delay", "at_landing"}
-_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope", "rise_min_vertical", "rise_min_level", "sustained",
-                 "mirror_by_load", "pulse", "pulse_duration", "patterns", "joints", "resume"}
+_PROGRAM_KEYS = {"enabled", "trigger", "threshold", "window", "rise", "rise_max_slope",
+                 "rise_min_vertical", "rise_min_level", "sustained", "mirror_by_load", "pulse",
+                 "pulse_duration", "patterns", "joints", "resume"}
 #: ``resume``'s keys and defaults (s, deg, deg/s, share of the load, s, s; ramp None: the
 #: ``[startup]`` ramp's)
 _RESUME = {"after": 1.0, "tilt": 8.0, "rate": 90.0, "load": 0.2, "hold": 1.0, "blend": 2.0,
@@ -121,10 +122,11 @@ def read_program(raw, name, joints, models, src):
     controller's slope estimate is steeper, or None), ``rise_min_vertical`` (m/s^2:
     the rise receptor is off while the accelerometer's upward reading is lower, or
     None), ``rise_min_level`` (m/s^2: a rise counts only if the trigger's reading
-    reaches this level, or None), ``sustained`` (``{level, duration}`` or None), ``pulse`` and ``pulse_duration``
-    (model units, s), ``patterns`` and ``joints`` (name -> (pattern, direction, PF
-    parameters, SN parameters by role)); ``mirrored_joints`` is ``joints`` with left and
-    right swapped when ``mirror_by_load`` (else None).
+    reaches this level, or None), ``sustained`` (``{level, duration}`` or None),
+    ``pulse`` and ``pulse_duration`` (model units, s), ``patterns`` and ``joints``
+    (name -> (pattern, direction, PF parameters, SN parameters by role));
+    ``mirrored_joints`` is ``joints`` with left and right swapped when
+    ``mirror_by_load`` (else None).
     """
     where = f"programs.{name}"
     check_keys(table(raw, src, where), _PROGRAM_KEYS, src, where)
@@ -178,8 +180,8 @@ def read_program(raw, name, joints, models, src):
 
 def _rise_gate(raw, key, unit, rise, src, where):
     """A gate of the rise receptor (``rise_max_slope``, ``rise_min_vertical``,
-    ``rise_min_level``): a
-    positive number in ``unit``, or None when absent; it needs ``rise``."""
+    ``rise_min_level``): a positive number in ``unit``, or None when absent; it
+    needs ``rise``."""
     if key not in raw:
         return None
     if rise is None:

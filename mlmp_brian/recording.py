@@ -6,9 +6,10 @@ tick), so memory is fixed when the run starts (about 1 kB per tick for the
 The subexpressions PF, MN and the SN outputs rho are sampled in the network by
 generated code (``build(samples=...)``: a ``<variable>_sample`` array per group,
 set once per control tick after the network operation) and copied into the row
-of their tick at the start of the next one (:meth:`Recorder.take_samples`).  :meth:`Recorder.save` writes one compressed NumPy
-archive (``.npz``, readable with ``numpy.load``), also for a run that stopped
-early: it keeps the ticks up to that moment.
+of their tick at the start of the next one (:meth:`Recorder.take_samples`).
+:meth:`Recorder.save` writes one compressed NumPy archive (``.npz``, readable
+with ``numpy.load``), also for a run that stopped early: it keeps the ticks up
+to that moment.
 """
 import numpy as np
 
