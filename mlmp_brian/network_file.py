@@ -340,7 +340,8 @@ def _coupling(c, joints, models, path, where):
 
 
 def apply_overrides(spec, overrides, source="--set"):
-    """Apply ``{"POP.param": v, "JOINT.POP.param": v, "JOINT.M": v}`` to a spec, and
+    """Apply ``{"POP.param": v, "JOINT.POP.param": v, "JOINT.M": v}`` to a spec, a
+    sensory neuron's slope or threshold ``JOINT.SN.ROLE.alpha`` / ``.theta``, and
     motor-program values ``programs.NAME.joints.JOINT.PF.param`` /
     ``...SN.ROLE.param`` (:func:`~mlmp_brian.network_tables.program_override`)."""
     for key, value in overrides.items():
@@ -357,16 +358,40 @@ def apply_overrides(spec, overrides, source="--set"):
                 j.parameters.get(pop, {}).pop(name, None)
         elif len(parts) == 3 and parts[1] in POPULATIONS:
             jname, pop, name = parts
-            j = spec.joint(jname)
+            j = _joint(spec, jname, source, key)
             j.parameters.setdefault(pop, {})[name] = _override(spec, pop, name, value,
                                                                source, key)
         elif len(parts) == 2 and parts[1] in ("M", "posture"):
-            j = spec.joint(parts[0])
+            j = _joint(spec, parts[0], source, key)
             setattr(j, parts[1], float(parse_number(value, source, key)))
+        elif len(parts) == 4 and parts[1] == "SN":
+            _sensor_override(_joint(spec, parts[0], source, key), parts[2], parts[3], value, source, key)
         else:
             raise InputError("expected POP.param, JOINT.POP.param, JOINT.M, JOINT.posture, "
+                             "JOINT.SN.ROLE.alpha, JOINT.SN.ROLE.theta, "
                              "programs.NAME.joints.JOINT.PF.param or descending.KEY (POP one of "
                              f"{', '.join(POPULATIONS)})", source, key)
+
+
+def _joint(spec, name, source, key):
+    """The joint ``name`` of ``spec``; an unknown name is an error naming ``source`` and
+    ``key``."""
+    if name not in spec.joint_names:
+        raise InputError(f"unknown joint {name!r}; the network has "
+                         f"{', '.join(spec.joint_names)}", source, key)
+    return spec.joint(name)
+
+
+def _sensor_override(joint, role, name, value, source, key):
+    """``JOINT.SN.ROLE.alpha`` / ``.theta``: one sensory neuron's slope or threshold
+    (eq. 13, in the signal's units)."""
+    if role not in joint.sensors:
+        raise InputError(f"joint {joint.name} has no sensory neuron {role!r}; it has "
+                         f"{', '.join(joint.sensors) or 'none'}", source, key)
+    if name not in ("alpha", "theta"):
+        raise InputError(f"expected alpha or theta of sensory neuron {role}, not {name!r}",
+                         source, key)
+    setattr(joint.sensors[role], name, float(parse_number(value, source, key)))
 
 
 def _override(spec, pop, name, value, source, key):
@@ -381,7 +406,8 @@ def expand_key(spec, key, source="--set"):
     """Expand a key whose joint part is a glob into one key per matching joint."""
     parts = key.split(".")
     at = None
-    if len(parts) == 3 or (len(parts) == 2 and parts[1] in ("M", "posture")):
+    if (len(parts) == 3 or (len(parts) == 2 and parts[1] in ("M", "posture"))
+            or (len(parts) == 4 and parts[1] == "SN")):
         at = 0
     elif parts[0] == "programs" and len(parts) >= 6 and parts[2] == "joints":
         at = 3      # programs.NAME.joints.JOINT...: the joints the program sets

@@ -107,7 +107,8 @@ def register(subparsers):
                              "walking circuit of every scenario)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="override a network value: POP.param, JOINT.POP.param, JOINT.M, "
-                             "JOINT.posture, programs.NAME.joints.JOINT.PF.param, "
+                             "JOINT.posture, JOINT.SN.ROLE.alpha|theta, "
+                             "programs.NAME.joints.JOINT.PF.param, "
                              "programs.NAME.resume.KEY, descending.KEY "
                              "(JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
     parser.add_argument("--at", action="append", default=[], metavar="TIME:KEY=VALUE",

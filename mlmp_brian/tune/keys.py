@@ -1,8 +1,8 @@
 """A searched ``--set`` key on a circuit: which keys it sets, and the circuit's value.
 
 A key is what ``mlmp walk --set`` takes (``POP.param``, ``JOINT.POP.param``,
-``JOINT.M``, ``JOINT.posture``; JOINT may be a glob, expanded by
-:func:`mlmp_brian.network_file.expand_key`), plus the base name of a mirrored
+``JOINT.M``, ``JOINT.posture``, ``JOINT.SN.ROLE.alpha`` / ``.theta``; JOINT may be
+a glob, expanded by :func:`mlmp_brian.network_file.expand_key`), plus the base name of a mirrored
 pair: ``[joints.HipPitch] mirror = true`` declares ``LHipPitch`` and
 ``RHipPitch`` (docs/network-file.md, the mirror rule), so ``HipPitch.PF.alpha``
 sets both, one dimension of the search.
@@ -71,6 +71,8 @@ def base_value(spec, key):
         return None if value is None else _si(value)
     if len(parts) == 2:
         return float(getattr(spec.joint(parts[0]), parts[1]))
+    if len(parts) == 4:              # JOINT.SN.ROLE.alpha / .theta
+        return float(getattr(spec.joint(parts[0]).sensors[parts[2]], parts[3]))
     jname, pop, name = parts
     own = spec.joint(jname).parameters.get(pop, {})
     if name in own:
