@@ -177,16 +177,39 @@ def _check_overlap(controls, spec, src):
 
 
 def controlled_keys(spec):
-    """``{(JOINT, POP, param)}`` every enabled control sets (empty without any)."""
+    """``{(JOINT, POP, param): control name}`` of every cell an enabled controller sets
+    (empty without one)."""
     d = spec.descending
     if not d or not d["enabled"]:
-        return set()
-    out = set()
-    for c in d["controls"].values():
+        return {}
+    out = {}
+    for cname, c in d["controls"].items():
         for pop, j, name in cells_of(spec, c, spec.path, "descending"):
             idx = range(len(spec.joints)) if j is None else [j]
-            out.update((spec.joint_names[k], pop, name) for k in idx)
+            out.update(((spec.joint_names[k], pop, name), cname) for k in idx)
     return out
+
+
+def check_not_controlled(spec, keys, source, what, off="pass --no-descending"):
+    """InputError if one of ``keys`` (expanded ``POP.param`` / ``JOINT.POP.param``) sets
+    a cell the descending controller sets at every tick: the value would be
+    overwritten one tick later.  ``what`` gave the value (``--set``, the schedule, the
+    search); ``off``: how to walk without the controller there."""
+    owned = controlled_keys(spec)
+    for key in keys:
+        parts = key.split(".")
+        if len(parts) == 2 and parts[0] in _POPS:
+            cells = [(j, *parts) for j in spec.joint_names]
+        elif len(parts) == 3:
+            cells = [tuple(parts)]
+        else:
+            continue
+        names = sorted({owned[c] for c in cells if c in owned})
+        if names:
+            raise InputError(f"the descending controller sets {key} at every tick (control "
+                             f"{', '.join(names)}), so {what}'s value would be overwritten; set "
+                             f"its map (descending.controls.{names[0]}.slope.value.I) or "
+                             f"{off}", source, key)
 
 
 def descending_override(spec, key, value, source="--set"):

@@ -10,8 +10,22 @@ def check_override(network, key, value, source):
     try:   # the walk's --set also takes keys that name several joints at once
         keys = expand_key(spec, key)
     except InputError as exc:
-        raise InputError(exc.message, source, f"vary.{key}") from None
+        raise InputError(exc.message, source, f"{table}.{key}") from None
     try:
         load_network(network, overrides={k: value for k in keys})
     except InputError as exc:
-        raise InputError(exc.message, source, f"vary.{key}") from None
+        raise InputError(exc.message, source, f"{table}.{key}") from None
+
+
+def check_not_controlled_key(network, key, source, table="vary"):
+    """A swept or set ``key`` the descending controller of ``network`` sets at every tick
+    would change nothing: an InputError naming the sweep file and ``TABLE.KEY``."""
+    from mlmp_brian.network_descending import check_not_controlled
+    from mlmp_brian.network_file import expand_key
+    from mlmp_brian.network import load_network
+    spec = load_network(network)
+    try:
+        check_not_controlled(spec, expand_key(spec, key), source, "the sweep",
+                             "set descending = false")
+    except InputError as exc:
+        raise InputError(exc.message, source, f"{table}.{key}") from None

@@ -9,6 +9,7 @@ from pathlib import Path
 
 from mlmp_brian.errors import InputError, SimulationFailed
 from mlmp_brian.imperfections import DEFAULTS as IMPERFECTIONS, check_imperfection
+from mlmp_brian.task_checks import check_not_controlled_key
 from mlmp_brian.task_checks import check_override as _check_override
 from mlmp_brian.validate import check_keys, flag, number, table
 
@@ -139,6 +140,15 @@ class WalkTask:
             except InputError as exc:
                 raise InputError(exc.message, source, f"base.at[{n}]") from None
 
+    @staticmethod
+    def _descending_on(base, values):
+        """Whether any run of the sweep walks with the descending controller on."""
+        from mlmp_brian.scenarios import get_scenario
+        scenarios = [base["scenario"]] + [str(v) for v in values.get("scenario", [])]
+        default = any(get_scenario(name).descending for name in scenarios)
+        flags = values.get("descending", [base.get("descending", default)])
+        return any(bool(f) for f in flags)
+
     def _networks(self, base, values, source):
         """The network files the runs use: the base's, else each swept scenario's."""
         from mlmp_brian.network import load_network
@@ -184,6 +194,10 @@ class WalkTask:
         self._one_ground(set(base) | set(values), source,
                          "vary.terrain" if "terrain" in values else "vary.slope")
         networks = self._networks(base, values, source)
+        if self._descending_on(base, values):
+            for key in base.get("set", {}):
+                for net in networks:
+                    check_not_controlled_key(net, key, source, "base.set")
         for key, vals in values.items():
             if key in self.option_keys:
                 self._check_option(key, vals, source)
@@ -195,6 +209,8 @@ class WalkTask:
             for net in networks:
                 for v in vals:
                     _check_override(net, key, v, source)
+                if self._descending_on(base, values):
+                    check_not_controlled_key(net, key, source, "vary")
         for what, needs in (("push.", "push.force"), ("ball.", "ball.mass")):
             swept = [k for k in values if k.startswith(what)]
             if swept and needs not in values:

@@ -152,6 +152,8 @@ def test_a_bad_descending_table_is_one_line(tmp_path, capsys, table, where):
     (["--no-descending", "--speed", "0.1"], "--speed"),
     (["--speed", "0"], "--speed"),
     (["--at", "1:LAnklePitch.PF.theta_MLR=0.2"], "--no-descending"),
+    (["--set", "*KneePitch.PF.theta_MLR=0.4"], "--no-descending"),      # overwritten
+    (["--set", "PF.alpha_MLR=1.1"], "--no-descending"),
 ])
 def test_bad_walk_options_are_one_line(tmp_path, capsys, args, needle):
     assert main(["walk", "--duration", "0.5", "--out", str(tmp_path / "w"), *args]) == 2
@@ -266,3 +268,13 @@ def test_the_slope_reading_and_the_fsr_signals_are_numpys_bit_for_bit(fsr, q, pi
     for name, cols in (("force", [0, 1, 2, 3]), ("force_front", [0, 1]), ("force_rear", [2, 3])):
         for foot in (0, 1):
             assert SIGNALS[name].read(s, foot) == float(s.fsr[foot, cols].sum())
+
+
+def test_a_controlled_key_is_set_with_the_controller_off():
+    """``--no-descending --set`` of a key the controller would own: the file's value
+    replaced (the scenario's schedule only drives it)."""
+    from mlmp_brian.experiments.walk import WalkOptions, prepare
+    _sc, spec, _config, settings = prepare(WalkOptions(
+        scenario="flat", descending=False, settings=[("*KneePitch.PF.theta_MLR", "0.4")]))
+    assert set(settings) == {"LKneePitch.PF.theta_MLR", "RKneePitch.PF.theta_MLR"}
+    assert float(spec.joint("RKneePitch").parameters["PF"]["theta_MLR"]) == 0.4

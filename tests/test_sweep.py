@@ -327,6 +327,23 @@ def test_walk_task_stops_at_its_timeout(tmp_path):
     assert summary["status"] == "failed" and summary["simulated_s"] < 5.0
 
 
+@pytest.mark.parametrize("table, key", [
+    ('[vary.list]\n"*KneePitch.PF.theta_MLR" = [0.3, 0.4]\n', "vary.*KneePitch.PF.theta_MLR"),
+    ('set = { "LHipPitch.PF.theta_MLR" = 0.1 }\n[vary.list]\n"LHipPitch.posture" = [-0.3]\n',
+     "base.set.LHipPitch.PF.theta_MLR"),
+])
+def test_a_walk_sweep_of_a_key_the_controller_sets_exits_2(tmp_path, capsys, table, key):
+    """A swept or set value the descending controller overwrites at every tick is an
+    error naming the key (nothing runs); with ``descending = false`` it checks."""
+    text = ("[sweep]\ntask = 'walk'\nmetrics = ['distance_m']\n[base]\nscenario = 'flat'\n"
+            "duration = 1.0\n" + table)
+    assert cli.main(["sweep", str(_write(tmp_path, text)), "--check"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f": {key}: " in err and "descending = false" in err
+    off = text.replace("duration = 1.0\n", "duration = 1.0\ndescending = false\n")
+    assert cli.main(["sweep", str(_write(tmp_path, off)), "--check"]) == 0
+
+
 def test_walk_sweep_with_a_malformed_base_network_exits_2_before_running(tmp_path, capsys):
     bad = tmp_path / "bad_net.toml"
     bad.write_text('[network]\nname = "bad"\nextends = "nao_walking"\nwobble = 1\n')

@@ -93,6 +93,24 @@ def test_bad_tune_file_is_one_line_exit_2_before_anything(tmp_path, capsys, case
         assert not out.exists()          # no study.db, no walk folder
 
 
+@pytest.mark.parametrize("old, new, key", [
+    ('"HipPitch.PF.alpha"', '"KneePitch.PF.theta_MLR"', "parameters.KneePitch.PF.theta_MLR"),
+    ('seeds = [0]', 'seeds = [0]\nset = { "*HipPitch.PF.alpha_MLR" = 1.0 }',
+     "walks[0].set.*HipPitch.PF.alpha_MLR"),
+])
+def test_a_key_the_descending_controller_sets_is_refused_while_it_runs(tmp_path, capsys, old,
+                                                                        new, key):
+    """The controller sets it at every tick, so searching or setting it changes nothing:
+    one line naming the key; with the walks' controller off the file checks."""
+    text = GOOD.replace('"nao_walking_paper"', '"nao_walking"').replace(old, new)
+    assert cli.main(["tune", str(_write(tmp_path, text)), "--check"]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and f": {key}: " in err, err
+    assert "descending = false" in err
+    off = text.replace("duration = 1.0", "duration = 1.0\ndescending = false")
+    assert cli.main(["tune", str(_write(tmp_path, off, "off.toml")), "--check"]) == 0
+
+
 def test_good_file_checks_and_expands_pairs_and_globs(tmp_path, capsys):
     path = _write(tmp_path, GOOD.replace('"RG.tau_m"', '"*AnklePitch.PF.alpha"')
                   .replace("low = 0.05, high = 0.1", "low = 6.0, high = 20.0"))

@@ -182,6 +182,9 @@ def prepare(options):
     pairs = options.settings.items() if isinstance(options.settings, dict) else options.settings
     settings.update(_expand_settings(pairs, base))
     spec = load_network(sc.network, overrides=settings)
+    if sc.descending:
+        from mlmp_brian.network_descending import check_not_controlled
+        check_not_controlled(spec, settings, "--set", "--set")
     schedule = [parse_schedule(x) for x in options.schedule]
     if options.speed is not None and not (sc.descending and spec.descending):
         raise InputError(f"network {spec.name} has no descending controller to set the speed"

@@ -237,16 +237,8 @@ class DescendingController:
 def check_schedule(spec, keys, source="--at"):
     """InputError if a scheduled key sets a cell the controller sets at every tick
     (the schedule's value would be overwritten one tick later)."""
-    from mlmp_brian.errors import InputError
-    from mlmp_brian.network_descending import controlled_keys
-    owned = controlled_keys(spec)
-    for key in keys:
-        parts = key.split(".")
-        cells = ({(j, *parts) for j in spec.joint_names} if len(parts) == 2
-                 else {tuple(parts)})
-        if cells & owned:
-            raise InputError(f"the descending controller sets {key} at every tick; "
-                             "pass --no-descending to schedule it", source, key)
+    from mlmp_brian.network_descending import check_not_controlled
+    check_not_controlled(spec, keys, source, "the schedule")
 
 
 def descending_summary(loop, rec):

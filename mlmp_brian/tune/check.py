@@ -21,7 +21,27 @@ def _walk_options(tune, n, walk):
         key = f"walks[{n}]" + (key[len("base"):] if key.startswith("base") else f".{key}")
         raise InputError(exc.message, exc.source, key) from None
     for key, value in walk.base.get("set", {}).items():
-        check_key(walk.base["network"], key, value, str(tune.path), f"walks[{n}].set.{key}")
+        keys = check_key(walk.base["network"], key, value, str(tune.path),
+                         f"walks[{n}].set.{key}")
+        if _descending_on(walk):
+            _not_controlled(tune, walk, keys, f"walks[{n}].set.{key}", "the walk")
+
+
+def _descending_on(walk):
+    from mlmp_brian.scenarios import get_scenario
+    return walk.base.get("descending", get_scenario(walk.base["scenario"]).descending)
+
+
+def _not_controlled(tune, walk, keys, where, what):
+    """InputError naming ``where`` if the walk's descending controller sets one of
+    ``keys`` at every tick."""
+    from mlmp_brian.network import load_network
+    from mlmp_brian.network_descending import check_not_controlled
+    try:
+        check_not_controlled(load_network(walk.base["network"]), keys, str(tune.path), what,
+                             "set the walks' descending = false")
+    except InputError as exc:
+        raise InputError(exc.message, exc.source, where) from None
 
 
 def _pushed(walk):
@@ -58,8 +78,19 @@ def check_tune(tune):
             if net not in expanded.setdefault(p.key, {}):
                 expanded[p.key][net] = check_key(net, p.key, value, str(tune.path),
                                                  f"parameters.{p.key}")
+    _controlled(tune, expanded)
     _metrics(tune)
     return expanded
+
+
+def _controlled(tune, expanded):
+    """A searched key the descending controller of a walk sets at every tick would
+    change nothing: one InputError naming the parameter."""
+    for walk in tune.walks:
+        if _descending_on(walk):
+            for p in tune.parameters:
+                _not_controlled(tune, walk, expanded[p.key][walk.base["network"]],
+                                f"parameters.{p.key}", "the search")
 
 
 def initial_point(tune):
