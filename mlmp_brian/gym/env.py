@@ -121,7 +121,9 @@ class NaoWalkEnv(gymnasium.Env):
     # ------------------------------------------------------------ set-up
     def _prepare(self, options):
         from mlmp_brian.experiments.walk import prepare
-        _, self._spec, config, _ = prepare(options)
+        # the policy is the descending level: the network's controller off, so --set may
+        # give the controls it would own their starting values
+        _, self._spec, config, _ = prepare(replace(options, descending=False))
         self._config = replace(config, descending=False, duration=self.max_duration,
                                schedule=[], video_every=0,
                                stop_after_fall=(config.stop_after_fall if self.terminate_on_fall
