@@ -14,6 +14,19 @@ def test_gait_phase_is_the_fraction_of_the_stride_since_the_left_landing(t, phas
     assert got == pytest.approx(phase) if phase is not None else got is None
 
 
+BOUNCES = [(1.0, 0), (1.3, 1), (2.0, 0), (2.1, 0), (2.3, 1), (2.35, 1), (3.0, 0), (3.05, 0)]
+
+
+@pytest.mark.parametrize("t, phase", [(2.5, 0.5), (2.05, 0.05), (3.2, 0.2), (3.9, 0.9),
+                                      (4.2, None)])
+def test_a_bouncing_sole_lands_once_and_a_stopped_gait_has_no_phase(t, phase):
+    """Two landings of one foot in a row (a bounce) are one, at the first: strides of
+    0.05 s made phases of 5 in the 2026-12-22 ball sweep; past the stride before,
+    with no later left landing, the phase is None, not a fraction over 1."""
+    got = gait_phase(t, BOUNCES)
+    assert got == pytest.approx(phase) if phase is not None else got is None
+
+
 def _walk(speed_after, fall=None, duration=20.0):
     t = np.arange(0, duration, 0.01)
     x = np.where(t < 5.1, 0.05 * t, 0.05 * 5.1 + speed_after * (t - 5.1))
@@ -29,7 +42,10 @@ def test_a_walk_that_goes_on_is_walking_again():
     out = push_outcome(rec, facts, [(5.0, 5.1)])
     assert out["upright_5s_after_push"] and out["walking_again"]
     assert out["distance_after_push_m"] == pytest.approx(0.05 * (19.99 - 5.1), abs=1e-3)
-    assert out["push_phase"] == pytest.approx(1.0 / 1.0 * (5.0 - 3.0) / 1.0)
+    # the left landings end at 3.0 s, a stride (1 s) before the push: no phase to tell
+    assert out["push_phase"] is None
+    facts["landings"] = LANDINGS + [(3.5, 1), (4.0, 0), (4.5, 1), (5.5, 0)]
+    assert push_outcome(rec, facts, [(5.0, 5.1)])["push_phase"] == pytest.approx(1.0 / 1.5)
 
 
 def test_standing_still_is_upright_but_not_walking_again():

@@ -63,8 +63,15 @@ AGAIN_WITHIN_S = 10.0
 def gait_phase(t, landings):
     """Fraction of the stride at time ``t`` (s): the time since the last left landing
     over the stride (that landing to the next left one; without a next one, the
-    stride before), or None before the second left landing."""
-    left = [tl for tl, foot in landings if foot == 0]
+    stride before).  Landings of one foot in a row (the sole bouncing within one
+    stance) count once, at the first.  None before the second left landing, and None
+    when there is no later left landing and the stride in progress has already
+    lasted longer than the one before (the gait stopped: no phase to tell)."""
+    steps = []
+    for tl, foot in landings:
+        if not steps or steps[-1][1] != foot:
+            steps.append((tl, foot))
+    left = [tl for tl, foot in steps if foot == 0]
     before = [tl for tl in left if tl <= t]
     if not before:
         return None
@@ -73,6 +80,8 @@ def gait_phase(t, landings):
         stride = left[k + 1] - left[k]
     elif k >= 1:
         stride = left[k] - left[k - 1]
+        if t - left[k] > stride:
+            return None
     else:
         return None
     return (t - left[k]) / stride if stride > 0 else None
