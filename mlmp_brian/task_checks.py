@@ -10,11 +10,11 @@ def check_override(network, key, value, source):
     try:   # the walk's --set also takes keys that name several joints at once
         keys = expand_key(spec, key)
     except InputError as exc:
-        raise InputError(exc.message, source, f"{table}.{key}") from None
+        raise InputError(exc.message, source, f"vary.{key}") from None
     try:
         load_network(network, overrides={k: value for k in keys})
     except InputError as exc:
-        raise InputError(exc.message, source, f"{table}.{key}") from None
+        raise InputError(exc.message, source, f"vary.{key}") from None
 
 
 def check_not_controlled_key(network, key, source, table="vary"):

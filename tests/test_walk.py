@@ -108,18 +108,18 @@ def test_walk_library_call_returns_the_summary_the_command_writes(tmp_path, caps
     options (wall-clock fields aside), and writes it itself."""
     from mlmp_brian.experiments.walk import WalkOptions, run_walk
     options = WalkOptions(scenario="flat", duration=1.5, seed=2,
-                          settings=[("*AnklePitch.PF.theta_MLR", "0.05")])
+                          settings=[("*AnklePitch.PF.alpha", "1.2")])
     summary = run_walk(options, tmp_path / "lib")
     rc, out, written = _walk(tmp_path, "--duration", "1.5", "--seed", "2",
-                             "--set", "*AnklePitch.PF.theta_MLR=0.05", name="cli")
+                             "--set", "*AnklePitch.PF.alpha=1.2", name="cli")
     assert rc == 0
     lib = json.loads((tmp_path / "lib" / "summary.json").read_text())
     assert lib == json.loads(json.dumps(summary))
     clock = ("wall_s", "real_time_factor")
     assert {k: v for k, v in lib.items() if k not in clock} == \
         {k: v for k, v in written.items() if k not in clock}
-    assert summary["settings"] == {"LAnklePitch.PF.theta_MLR": "0.05",
-                                   "RAnklePitch.PF.theta_MLR": "0.05"}
+    assert summary["settings"] == {"LAnklePitch.PF.alpha": "1.2",
+                                   "RAnklePitch.PF.alpha": "1.2"}
     assert summary["simulated_s"] == pytest.approx(1.5, abs=0.02)
     assert "extra_compile_args" in summary["compiler"]   # the flags the code was built with
     import platform

@@ -110,7 +110,8 @@ def register(subparsers):
                              "JOINT.posture, JOINT.SN.ROLE.alpha|theta, "
                              "programs.NAME.joints.JOINT.PF.param, "
                              "programs.NAME.resume.KEY, descending.KEY "
-                             "(JOINT may be a glob: '*AnklePitch.PF.theta_MLR=0.1')")
+                             "(JOINT may be a glob: '*AnklePitch.posture=-0.4'; a control the "
+                             "descending controller sets needs --no-descending)")
     parser.add_argument("--at", action="append", default=[], metavar="TIME:KEY=VALUE",
                         help="change a descending control during the run, e.g. "
                              "'10:*AnklePitch.PF.theta_MLR=0.15'; repeatable")
