@@ -365,7 +365,8 @@ def apply_overrides(spec, overrides, source="--set"):
             j = _joint(spec, parts[0], source, key)
             setattr(j, parts[1], float(parse_number(value, source, key)))
         elif len(parts) == 4 and parts[1] == "SN":
-            _sensor_override(_joint(spec, parts[0], source, key), parts[2], parts[3], value, source, key)
+            _sensor_override(_joint(spec, parts[0], source, key), parts[2], parts[3], value,
+                             source, key)
         else:
             raise InputError("expected POP.param, JOINT.POP.param, JOINT.M, JOINT.posture, "
                              "JOINT.SN.ROLE.alpha, JOINT.SN.ROLE.theta, "

@@ -204,7 +204,8 @@ class WalkTask:
                 continue
             if "." not in key:
                 raise InputError(f"unknown walk parameter {key!r}; expected a --set key "
-                                 "(POP.param, JOINT.POP.param, JOINT.M, JOINT.SN.ROLE.alpha, ...) or one of "
+                                 "(POP.param, JOINT.POP.param, JOINT.M, "
+                                 "JOINT.SN.ROLE.alpha, ...) or one of "
                                  f"{', '.join(sorted(self.option_keys))}", source, key)
             for net in networks:
                 for v in vals:

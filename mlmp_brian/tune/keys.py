@@ -2,10 +2,10 @@
 
 A key is what ``mlmp walk --set`` takes (``POP.param``, ``JOINT.POP.param``,
 ``JOINT.M``, ``JOINT.posture``, ``JOINT.SN.ROLE.alpha`` / ``.theta``; JOINT may be
-a glob, expanded by :func:`mlmp_brian.network_file.expand_key`), plus the base name of a mirrored
-pair: ``[joints.HipPitch] mirror = true`` declares ``LHipPitch`` and
-``RHipPitch`` (docs/network-file.md, the mirror rule), so ``HipPitch.PF.alpha``
-sets both, one dimension of the search.
+a glob, expanded by :func:`mlmp_brian.network_file.expand_key`), plus the base
+name of a mirrored pair: ``[joints.HipPitch] mirror = true`` declares
+``LHipPitch`` and ``RHipPitch`` (docs/network-file.md, the mirror rule), so
+``HipPitch.PF.alpha`` sets both, one dimension of the search.
 """
 import numpy as np
 
