@@ -190,11 +190,12 @@ def controlled_keys(spec):
     return out
 
 
-def check_not_controlled(spec, keys, source, what, off="pass --no-descending"):
+def check_not_controlled(spec, keys, source, what, off="pass --no-descending", where=None):
     """InputError if one of ``keys`` (expanded ``POP.param`` / ``JOINT.POP.param``) sets
     a cell the descending controller sets at every tick: the value would be
     overwritten one tick later.  ``what`` gave the value (``--set``, the schedule, the
-    search); ``off``: how to walk without the controller there."""
+    search); ``off``: how to walk without the controller there; ``where``: the key the
+    error names (default the expanded key)."""
     owned = controlled_keys(spec)
     for key in keys:
         parts = key.split(".")
@@ -209,7 +210,7 @@ def check_not_controlled(spec, keys, source, what, off="pass --no-descending"):
             raise InputError(f"the descending controller sets {key} at every tick (control "
                              f"{', '.join(names)}), so {what}'s value would be overwritten; set "
                              f"its map (descending.controls.{names[0]}.slope.value.I) or "
-                             f"{off}", source, key)
+                             f"{off}", source, where or key)
 
 
 def descending_override(spec, key, value, source="--set"):

@@ -109,12 +109,14 @@ class NetworkSpec:
     def joint_names(self):
         return [j.name for j in self.joints]
 
-    def joint(self, name):
+    def joint(self, name, source=None, key=None):
+        """The joint ``name``; unknown, an InputError naming ``source`` (default the
+        network file) and ``key``."""
         for j in self.joints:
             if j.name == name:
                 return j
         raise InputError(f"unknown joint {name!r}; the network has "
-                         f"{', '.join(self.joint_names)}", self.path)
+                         f"{', '.join(self.joint_names)}", source or self.path, key)
 
 
 def load_table(name, src, key):
@@ -358,29 +360,20 @@ def apply_overrides(spec, overrides, source="--set"):
                 j.parameters.get(pop, {}).pop(name, None)
         elif len(parts) == 3 and parts[1] in POPULATIONS:
             jname, pop, name = parts
-            j = _joint(spec, jname, source, key)
+            j = spec.joint(jname, source, key)
             j.parameters.setdefault(pop, {})[name] = _override(spec, pop, name, value,
                                                                source, key)
         elif len(parts) == 2 and parts[1] in ("M", "posture"):
-            j = _joint(spec, parts[0], source, key)
+            j = spec.joint(parts[0], source, key)
             setattr(j, parts[1], float(parse_number(value, source, key)))
         elif len(parts) == 4 and parts[1] == "SN":
-            _sensor_override(_joint(spec, parts[0], source, key), parts[2], parts[3], value,
+            _sensor_override(spec.joint(parts[0], source, key), parts[2], parts[3], value,
                              source, key)
         else:
             raise InputError("expected POP.param, JOINT.POP.param, JOINT.M, JOINT.posture, "
                              "JOINT.SN.ROLE.alpha, JOINT.SN.ROLE.theta, "
                              "programs.NAME.joints.JOINT.PF.param or descending.KEY (POP one of "
                              f"{', '.join(POPULATIONS)})", source, key)
-
-
-def _joint(spec, name, source, key):
-    """The joint ``name`` of ``spec``; an unknown name is an error naming ``source`` and
-    ``key``."""
-    if name not in spec.joint_names:
-        raise InputError(f"unknown joint {name!r}; the network has "
-                         f"{', '.join(spec.joint_names)}", source, key)
-    return spec.joint(name)
 
 
 def _sensor_override(joint, role, name, value, source, key):

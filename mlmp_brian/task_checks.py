@@ -17,15 +17,13 @@ def check_override(network, key, value, source):
         raise InputError(exc.message, source, f"vary.{key}") from None
 
 
-def check_not_controlled_key(network, key, source, table="vary"):
-    """A swept or set ``key`` the descending controller of ``network`` sets at every tick
-    would change nothing: an InputError naming the sweep file and ``TABLE.KEY``."""
+def check_not_controlled_key(spec, key, source, where):
+    """A swept or set ``key`` the descending controller of ``spec`` sets at every tick
+    would change nothing: an InputError naming the sweep file and ``where``."""
     from mlmp_brian.network_descending import check_not_controlled
     from mlmp_brian.network_file import expand_key
-    from mlmp_brian.network import load_network
-    spec = load_network(network)
     try:
-        check_not_controlled(spec, expand_key(spec, key), source, "the sweep",
-                             "set descending = false")
+        keys = expand_key(spec, key)
     except InputError as exc:
-        raise InputError(exc.message, source, f"{table}.{key}") from None
+        raise InputError(exc.message, source, where) from None
+    check_not_controlled(spec, keys, source, "the sweep", "set descending = false", where)

@@ -194,10 +194,6 @@ class WalkTask:
         self._one_ground(set(base) | set(values), source,
                          "vary.terrain" if "terrain" in values else "vary.slope")
         networks = self._networks(base, values, source)
-        if self._descending_on(base, values):
-            for key in base.get("set", {}):
-                for net in networks:
-                    check_not_controlled_key(net, key, source, "base.set")
         for key, vals in values.items():
             if key in self.option_keys:
                 self._check_option(key, vals, source)
@@ -210,8 +206,14 @@ class WalkTask:
             for net in networks:
                 for v in vals:
                     _check_override(net, key, v, source)
-                if self._descending_on(base, values):
-                    check_not_controlled_key(net, key, source, "vary")
+        if self._descending_on(base, values):
+            from mlmp_brian.network import load_network
+            keys = [(k, f"base.set.{k}") for k in base.get("set", {})]
+            keys += [(k, f"vary.{k}") for k in values if k not in self.option_keys]
+            for net in networks:
+                spec = load_network(net)
+                for key, where in keys:
+                    check_not_controlled_key(spec, key, source, where)
         for what, needs in (("push.", "push.force"), ("ball.", "ball.mass")):
             swept = [k for k in values if k.startswith(what)]
             if swept and needs not in values:

@@ -20,28 +20,30 @@ def _walk_options(tune, n, walk):
         key = exc.key or ""
         key = f"walks[{n}]" + (key[len("base"):] if key.startswith("base") else f".{key}")
         raise InputError(exc.message, exc.source, key) from None
-    for key, value in walk.base.get("set", {}).items():
+    settings = walk.base.get("set", {})
+    owned = _controlled_spec(walk) if settings else None
+    for key, value in settings.items():
         keys = check_key(walk.base["network"], key, value, str(tune.path),
                          f"walks[{n}].set.{key}")
-        if _descending_on(walk):
-            _not_controlled(tune, walk, keys, f"walks[{n}].set.{key}", "the walk")
+        if owned is not None:
+            _not_controlled(tune, owned, keys, f"walks[{n}].set.{key}", "the walk")
 
 
-def _descending_on(walk):
-    from mlmp_brian.scenarios import get_scenario
-    return walk.base.get("descending", get_scenario(walk.base["scenario"]).descending)
-
-
-def _not_controlled(tune, walk, keys, where, what):
-    """InputError naming ``where`` if the walk's descending controller sets one of
-    ``keys`` at every tick."""
+def _controlled_spec(walk):
+    """The walk's network spec if its descending controller runs, else None."""
     from mlmp_brian.network import load_network
+    from mlmp_brian.scenarios import get_scenario
+    if not walk.base.get("descending", get_scenario(walk.base["scenario"]).descending):
+        return None
+    return load_network(walk.base["network"])
+
+
+def _not_controlled(tune, spec, keys, where, what):
+    """InputError naming ``where`` if the descending controller of ``spec`` sets one of
+    ``keys`` at every tick."""
     from mlmp_brian.network_descending import check_not_controlled
-    try:
-        check_not_controlled(load_network(walk.base["network"]), keys, str(tune.path), what,
-                             "set the walks' descending = false")
-    except InputError as exc:
-        raise InputError(exc.message, exc.source, where) from None
+    check_not_controlled(spec, keys, str(tune.path), what, "set the walks' descending = false",
+                         where)
 
 
 def _pushed(walk):
@@ -87,9 +89,10 @@ def _controlled(tune, expanded):
     """A searched key the descending controller of a walk sets at every tick would
     change nothing: one InputError naming the parameter."""
     for walk in tune.walks:
-        if _descending_on(walk):
+        spec = _controlled_spec(walk)
+        if spec is not None:
             for p in tune.parameters:
-                _not_controlled(tune, walk, expanded[p.key][walk.base["network"]],
+                _not_controlled(tune, spec, expanded[p.key][walk.base["network"]],
                                 f"parameters.{p.key}", "the search")
 
 
