@@ -32,15 +32,15 @@ LEG_PITCH = (("LHipPitch", "LKneePitch", "LAnklePitch"),
              ("RHipPitch", "RKneePitch", "RAnklePitch"))
 
 
-def speed_term(control, speed):
+def speed_term(control, speed, points=None):
     """The speed map's part of a control at ``speed`` (m/s): its value (a control with
-    only a speed map), its factor (a control with both) or None (no speed map)."""
-    v = control["speed"]
-    if v is None:
+    only a speed map), its factor (a control with both) or None (no speed map).
+    ``points``: its :func:`speed_points` if already known."""
+    points = points or speed_points(control)
+    if points is None:
         return None
     # numpy.interp's value, in Python floats (during the speed's rise, at every tick)
-    return interp(float(speed), tuple(map(float, v["at"])),
-                  tuple(map(float, v["value" if control["slope"] is None else "factor"])))
+    return interp(float(speed), *points)
 
 
 def interp(x, xp, fp):
@@ -73,6 +73,16 @@ def slope_points(control):
     if s is None:
         return None
     return tuple(map(float, s["at"])), tuple(map(float, s["value"]))
+
+
+def speed_points(control):
+    """A control's speed map as two tuples of floats for :func:`interp`: ``at`` and its
+    ``value`` (a control with only a speed map) or ``factor``; None without one."""
+    v = control["speed"]
+    if v is None:
+        return None
+    return (tuple(map(float, v["at"])),
+            tuple(map(float, v["value" if control["slope"] is None else "factor"])))
 
 
 def control_value(control, slope, speed, term=None, points=None):
@@ -183,6 +193,7 @@ class DescendingController:
         self._writes = self._targets(spec, groups, self.controls)
         self._terms, self._terms_speed = None, None     # speed_term of each, at that speed
         self._points = [slope_points(c) for c in self.controls]
+        self._speed_points = [speed_points(c) for c in self.controls]
 
     @staticmethod
     def _targets(spec, groups, controls):
@@ -220,7 +231,8 @@ class DescendingController:
         slope = self.estimator.step(sensors)
         speed = self.speed_at(sensors.time)
         if speed != self._terms_speed:        # the speed maps only change with the speed
-            self._terms = [speed_term(c, speed) for c in self.controls]
+            self._terms = [speed_term(c, speed, p)
+                           for c, p in zip(self.controls, self._speed_points)]
             self._terms_speed = speed
         values = self.values
         for k, c in enumerate(self.controls):
