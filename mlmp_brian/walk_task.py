@@ -46,7 +46,8 @@ class WalkTask:
     ``phase_resetting`` and ``descending``, the target ``speed`` (m/s) and one push given as
     ``push.force`` (N), ``push.duration`` (s), ``push.time`` (s) and
     ``push.direction`` (deg, 0 from behind), and one thrown ball as ``ball.mass`` (kg),
-    ``ball.speed`` (m/s), ``ball.time`` (s) and ``ball.direction`` (deg), and the physics
+    ``ball.speed`` (m/s), ``ball.time`` (s) and ``ball.direction`` (deg), the soles'
+    torsional friction ``sole_spin`` (m), the physics
     ``solver_iterations`` (an integer >= 1, default 50), and an imperfect body:
     ``friction``, ``mass_scale`` (%), ``sensor_noise`` (times nominal), ``latency``
     (control ticks; :mod:`mlmp_brian.imperfections`).  The walk runs in the process that
@@ -62,7 +63,7 @@ class WalkTask:
     switches = ("reflex", "phase_resetting", "descending")
     option_keys = {"scenario", "slope", "speed", "duration", "push.force", "push.duration",
                    "push.time", "push.direction", "ball.mass", "ball.speed", "ball.time",
-                   "ball.direction", "terrain", "posture_jitter",
+                   "ball.direction", "terrain", "posture_jitter", "sole_spin",
                    "solver_iterations"} | set(switches) | set(IMPERFECTIONS)
     isolation = "worker"
 
@@ -177,8 +178,9 @@ class WalkTask:
                 flag(v, source, f"vary.{key}")
             elif key == "terrain":
                 self._check_terrain(v, source, "vary.terrain")
-            elif key == "posture_jitter":
-                number(v, source, "vary.posture_jitter", minimum=0, unit="rad")
+            elif key in ("posture_jitter", "sole_spin"):
+                number(v, source, f"vary.{key}", minimum=0,
+                       unit="rad" if key == "posture_jitter" else "m")
             elif key == "solver_iterations":
                 number(v, source, "vary.solver_iterations", integer=True, minimum=1)
             elif key in IMPERFECTIONS:
@@ -243,6 +245,7 @@ class WalkTask:
         terrain = params.get("terrain", base.get("terrain"))
         jitter = params.get("posture_jitter", base.get("posture_jitter"))
         solver = params.get("solver_iterations", base.get("solver_iterations"))
+        spin = params.get("sole_spin", base.get("sole_spin"))
         return WalkOptions(
             scenario=str(params.get("scenario", base["scenario"])), network=base.get("network"),
             duration=None if duration is None else float(duration),
@@ -251,7 +254,7 @@ class WalkTask:
             speed=None if speed is None else float(speed),
             pushes=pushes or None, balls=balls or None, seed=int(seed),
             settings=list(sets.items()),
-            sole_spin=base.get("sole_spin"), schedule=[str(x) for x in base.get("at", [])],
+            sole_spin=None if spin is None else float(spin), schedule=[str(x) for x in base.get("at", [])],
             solver_iterations=None if solver is None else int(solver),
             **{k: params.get(k, base.get(k)) for k in IMPERFECTIONS},
             **{k: params.get(k, base.get(k)) for k in self.switches})

@@ -392,3 +392,16 @@ def test_sweep_check_needs_no_out(capsys):
     assert cli.main(["sweep", "course"]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--out" in err[0]
+
+
+def test_a_walk_sweep_sweeps_the_soles_torsional_friction():
+    """``sole_spin`` (m) in ``vary`` as in ``[base]``; a bad value names its key."""
+    from mlmp_brian.tasks import WalkTask
+    task = WalkTask()
+    task.check_params({"scenario": "flat"}, {"sole_spin": [0.0, 0.06]}, "s.toml")
+    assert task.options({"scenario": "flat"}, {"sole_spin": 0.06}, 3).sole_spin == 0.06
+    assert task.options({"scenario": "flat", "sole_spin": 0.05}, {}, 3).sole_spin == 0.05
+    assert task.options({"scenario": "flat"}, {}, 3).sole_spin is None
+    for values in ([-0.01], ["0.06"], [True]):
+        with pytest.raises(InputError, match="vary.sole_spin"):
+            task.check_params({"scenario": "flat"}, {"sole_spin": values}, "s.toml")
