@@ -3,7 +3,8 @@
 :func:`aggregate` reads each run's ``result.json`` into one row (parameters,
 seed, status, reason, metrics) and writes the table atomically;
 :func:`plot_results` draws heat maps (mean over seeds) and curves (mean ± sd
-over seeds) of the ``[[plot]]`` tables, or defaults from the swept axes.
+over seeds; a yes/no metric such as ``survived`` as the fraction of seeds with its
+95 % Wilson interval) of the ``[[plot]]`` tables, or defaults from the swept axes.
 """
 from pathlib import Path
 
@@ -91,28 +92,62 @@ def _heatmap(fig, ax, sweep, sel, p):
     return f"heatmap_{metric}_{p['x']}_{p['y']}" + _where_suffix(p) + ".png"
 
 
+def _is_rate(values):
+    """Whether a metric is a yes/no per run (0/1, e.g. ``survived``): its curve is the
+    fraction of seeds, with a binomial interval instead of a standard deviation."""
+    v = np.asarray(values, dtype=float)
+    v = v[~np.isnan(v)]
+    return v.size > 0 and bool(np.all((v == 0.0) | (v == 1.0)))
+
+
+def wilson_interval(k, n, confidence=0.95):
+    """The Wilson score interval (low, high) of ``k`` successes in ``n`` runs."""
+    from scipy.stats import binomtest
+    ci = binomtest(int(k), int(n)).proportion_ci(confidence_level=confidence, method="wilson")
+    return ci.low, ci.high
+
+
+def _label(sweep, group, value):
+    """``group=value`` as the sweep file gives the value (``descending=false``, not 0)."""
+    same = [a for a in sweep.axes.get(group, []) if a == value]
+    v = same[0] if same else value
+    return f"{group}={str(v).lower() if isinstance(v, bool) else fmt(v)}"
+
+
 def _curve(ax, sweep, sel, p):
-    """Mean ± sd over seeds of ``p['metric']`` against x, one line per group.
+    """Mean ± sd over seeds of ``p['metric']`` against x, one line per group; a yes/no
+    metric (:func:`_is_rate`) as the fraction of seeds with its 95 % Wilson interval.
     Returns the file name."""
     metric = p["metric"]
     groups = p["group"] or [k for k, v in sweep.axes.items() if k != p["x"] and len(v) > 1]
     xs = sweep.axes[p["x"]]
     pos, labels = _positions(xs)
     groups = [g for g in groups if g not in p.get("where", {})]
+    rate = _is_rate(sel[metric])
     for key, sub in (sel.groupby(groups) if groups else [((), sel)]):
         key = key if isinstance(key, tuple) else (key,)
-        stats = sub.groupby(p["x"])[metric].agg(["mean", "std", "count"])
+        stats = sub.groupby(p["x"])[metric].agg(["mean", "std", "count", "sum"])
         xi = [pos[xs.index(v)] for v in stats.index]
         order = np.argsort(xi)
         xi = np.asarray(xi)[order]
         mean = stats["mean"].to_numpy()[order]
-        std = np.nan_to_num(stats["std"].to_numpy()[order])
-        label = ", ".join(f"{g}={fmt(v)}" for g, v in zip(groups, key)) or metric
+        if rate:
+            low, high = np.array([wilson_interval(k, n) for k, n in
+                                  zip(stats["sum"].to_numpy()[order],
+                                      stats["count"].to_numpy()[order])]).T
+        else:
+            std = np.nan_to_num(stats["std"].to_numpy()[order])
+            low, high = mean - std, mean + std
+        label = ", ".join(_label(sweep, g, v) for g, v in zip(groups, key)) or metric
         line, = ax.plot(xi, mean, "o-", label=label)
-        ax.fill_between(xi, mean - std, mean + std, color=line.get_color(), alpha=0.2)
+        ax.fill_between(xi, low, high, color=line.get_color(), alpha=0.2)
     if labels:
         ax.set_xticks(pos, labels)
-    ax.set_ylabel(f"{metric} (mean ± sd over seeds)")
+    if rate:
+        ax.set_ylim(-0.03, 1.03)
+        ax.set_ylabel(f"{metric}: fraction of seeds (95 % Wilson interval)")
+    else:
+        ax.set_ylabel(f"{metric} (mean ± sd over seeds)")
     if groups:
         ax.legend(fontsize=7)
     name = f"curve_{metric}_{p['x']}" + (f"_by_{'_'.join(groups)}" if groups else "")

@@ -405,3 +405,26 @@ def test_a_walk_sweep_sweeps_the_soles_torsional_friction():
     for values in ([-0.01], ["0.06"], [True]):
         with pytest.raises(InputError, match="vary.sole_spin"):
             task.check_params({"scenario": "flat"}, {"sole_spin": values}, "s.toml")
+
+
+def test_a_yes_no_metric_is_drawn_as_a_rate_with_its_wilson_interval(tmp_path):
+    """``survived`` is a fraction of seeds: its band is a binomial interval within [0, 1],
+    not mean ± sd (which left [0, 1] with three seeds)."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import numpy as np
+    from mlmp_brian.sweep_results import _is_rate, plot_results, wilson_interval
+    low, high = wilson_interval(3, 3)
+    assert low == pytest.approx(0.4385, abs=1e-4) and high == pytest.approx(1.0)
+    low, high = wilson_interval(0, 10)
+    assert low == pytest.approx(0.0, abs=1e-12) and high == pytest.approx(0.2775, abs=1e-4)
+    assert _is_rate([0.0, 1.0, True, np.nan]) and not _is_rate([0.0, 0.5])
+    sweep = load_sweep("slope")
+    rows = [{"status": "done", "slope": s, "descending": d, "seed": k,
+             "survived": float((k + int(s)) % 2), "distance_m": 0.1 * k,
+             "mean_speed_mps": 0.01 * k}
+            for s in sweep.axes["slope"] for d in (False, True) for k in range(3)]
+    paths = plot_results(sweep, pd.DataFrame(rows), tmp_path)
+    assert {p.name for p in paths} >= {"curve_survived_slope_by_descending.png",
+                                       "curve_distance_m_slope_by_descending.png"}
+    assert all(p.stat().st_size > 10_000 for p in paths)
