@@ -254,7 +254,8 @@ class WalkTask:
             speed=None if speed is None else float(speed),
             pushes=pushes or None, balls=balls or None, seed=int(seed),
             settings=list(sets.items()),
-            sole_spin=None if spin is None else float(spin), schedule=[str(x) for x in base.get("at", [])],
+            sole_spin=None if spin is None else float(spin),
+            schedule=[str(x) for x in base.get("at", [])],
             solver_iterations=None if solver is None else int(solver),
             **{k: params.get(k, base.get(k)) for k in IMPERFECTIONS},
             **{k: params.get(k, base.get(k)) for k in self.switches})
