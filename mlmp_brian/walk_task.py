@@ -66,6 +66,10 @@ class WalkTask:
                    "ball.direction", "terrain", "posture_jitter", "sole_spin",
                    "solver_iterations"} | set(switches) | set(IMPERFECTIONS)
     isolation = "worker"
+    #: walk options that are one number: their checks, the same in [base] and in vary
+    numbers = {"posture_jitter": {"minimum": 0, "unit": "rad"},
+               "sole_spin": {"minimum": 0, "unit": "m"},
+               "solver_iterations": {"integer": True, "minimum": 1}}
 
     def check_base(self, base, source):
         from mlmp_brian.perturbations import parse_ball, parse_push
@@ -83,17 +87,13 @@ class WalkTask:
         if "terrain" in base:
             self._check_terrain(base["terrain"], source, "base.terrain")
         self._one_ground(set(base), source, "base.terrain")
-        if "posture_jitter" in base:
-            number(base["posture_jitter"], source, "base.posture_jitter", minimum=0, unit="rad")
+        for key, checks in self.numbers.items():
+            if key in base:
+                number(base[key], source, f"base.{key}", **checks)
         for key in self.switches:
             if key in base:
                 flag(base[key], source, f"base.{key}")
         table(base.get("set", {}), source, "base.set", "{ 'RG.sigma_s' = 4.6 }")
-        if "sole_spin" in base:
-            number(base["sole_spin"], source, "base.sole_spin", minimum=0, unit="m")
-        if "solver_iterations" in base:
-            number(base["solver_iterations"], source, "base.solver_iterations", integer=True,
-                   minimum=1)
         for key in IMPERFECTIONS:
             if key in base:
                 check_imperfection(key, base[key], source, f"base.{key}")
@@ -178,11 +178,8 @@ class WalkTask:
                 flag(v, source, f"vary.{key}")
             elif key == "terrain":
                 self._check_terrain(v, source, "vary.terrain")
-            elif key in ("posture_jitter", "sole_spin"):
-                number(v, source, f"vary.{key}", minimum=0,
-                       unit="rad" if key == "posture_jitter" else "m")
-            elif key == "solver_iterations":
-                number(v, source, "vary.solver_iterations", integer=True, minimum=1)
+            elif key in self.numbers:
+                number(v, source, f"vary.{key}", **self.numbers[key])
             elif key in IMPERFECTIONS:
                 check_imperfection(key, v, source, f"vary.{key}")
             elif key != "scenario":   # scenarios are checked with their networks
@@ -239,24 +236,20 @@ class WalkTask:
             ball = [params["ball.mass"], params.get("ball.speed", 6.8),
                     params.get("ball.time", 3.0), params.get("ball.direction", 0.0)]
             balls.append(":".join(str(float(x)) for x in ball))
-        duration = params.get("duration", base.get("duration"))
-        slope = params.get("slope", base.get("slope"))
-        speed = params.get("speed", base.get("speed"))
-        terrain = params.get("terrain", base.get("terrain"))
-        jitter = params.get("posture_jitter", base.get("posture_jitter"))
-        solver = params.get("solver_iterations", base.get("solver_iterations"))
-        spin = params.get("sole_spin", base.get("sole_spin"))
+        def value(key, cast=float):
+            """The run's value of a walk option (swept, else [base]'s), or None."""
+            v = params.get(key, base.get(key))
+            return None if v is None else cast(v)
+
         return WalkOptions(
             scenario=str(params.get("scenario", base["scenario"])), network=base.get("network"),
-            duration=None if duration is None else float(duration),
-            slope=None if slope is None else float(slope), terrain=terrain,
-            posture_jitter=None if jitter is None else float(jitter),
-            speed=None if speed is None else float(speed),
+            duration=value("duration"), slope=value("slope"),
+            terrain=params.get("terrain", base.get("terrain")),
+            posture_jitter=value("posture_jitter"), speed=value("speed"),
             pushes=pushes or None, balls=balls or None, seed=int(seed),
-            settings=list(sets.items()),
-            sole_spin=None if spin is None else float(spin),
+            settings=list(sets.items()), sole_spin=value("sole_spin"),
             schedule=[str(x) for x in base.get("at", [])],
-            solver_iterations=None if solver is None else int(solver),
+            solver_iterations=value("solver_iterations", int),
             **{k: params.get(k, base.get(k)) for k in IMPERFECTIONS},
             **{k: params.get(k, base.get(k)) for k in self.switches})
 
