@@ -116,12 +116,10 @@ def order_summed_updaters(cpg):
             up.order = -5 if tp == "RG" else rank.get(sp, -1)
 
 
-def _recovery_program(spec):
-    """The network's enabled ``recovery`` program, or None."""
-    program = spec.programs.get("recovery")
-    if program is None or not program["enabled"]:     # an extending file may turn it off
-        return None
-    return program
+def _enabled_programs(spec):
+    """The network's enabled motor programs, in the file's order (an extending file
+    may turn one off)."""
+    return [p for p in spec.programs.values() if p["enabled"]]
 
 
 class ClosedLoop:
@@ -174,7 +172,7 @@ class ClosedLoop:
             self._check_schedule()       # before any Brian2 object exists, as a bad name
             self.cpg = build(spec, open_loop=False, static_dt=cdt * second, name="loop",
                              samples=SAMPLED.values())
-            self._parts(spec.reset, spec.startup, _recovery_program(spec))
+            self._parts(spec.reset, spec.startup, _enabled_programs(spec))
             self._prepare(recorder)
         except BaseException:
             self.body.close()
@@ -182,7 +180,7 @@ class ClosedLoop:
         self.camera = camera
 
     # ------------------------------------------------------------ set-up
-    def _parts(self, reset, startup, program):
+    def _parts(self, reset, startup, programs):
         """Build the loop's parts on the network's arrays (written in place)."""
         cfg, cpg, g = self.config, self.cpg, self.cpg.groups
         var = {pop: grp.variables for pop, grp in g.items()}
@@ -199,7 +197,7 @@ class ClosedLoop:
         self.ramp = StartupRamp(startup, var["PF"]["alpha_MLR"].get_value(), cfg.control_dt)
         self.schedule = Schedule(self.spec, g, cpg.sensors, cfg.schedule, self.ramp)
         self.descending = self._descending(g)
-        self.programs = ProgramSwitch(self.spec, g, cpg.sensors, program, self.ramp,
+        self.programs = ProgramSwitch(self.spec, g, cpg.sensors, programs, self.ramp,
                                       self.pulses, cfg.control_dt, enabled=cfg.reflex)
         self.noise = SensorNoise(cfg.sensor_noise, cfg.seed)
         self.delay = ActuationDelay(cfg.latency)
@@ -282,8 +280,13 @@ class ClosedLoop:
 
     @property
     def program_switches(self):
-        """Every switch as ``[time s, time walking resumed s or None]``."""
+        """Every switch as ``[time s, time walking resumed s or None, program]``."""
         return [list(sw) for sw in self.programs.switches]
+
+    @property
+    def program_name(self):
+        """The name of the program of the first switch, or None."""
+        return self.programs.switches[0][2] if self.programs.switches else None
 
     @property
     def program_mirrored(self):

@@ -63,6 +63,8 @@ SIGNALS = {sig.name: sig for sig in (
            lambda s, _: float(s.gyro[0])),
     Signal("accel_x", "m/s^2", "forward specific force in the torso frame",
            lambda s, _: float(s.accel[0])),
+    Signal("accel_back", "m/s^2", "backward specific force in the torso frame (minus "
+           "accel_x: a push from the front reads positive)", lambda s, _: -float(s.accel[0])),
     Signal("accel_y", "m/s^2", "leftward specific force in the torso frame",
            lambda s, _: float(s.accel[1])),
     Signal("accel_z", "m/s^2", "upward specific force in the torso frame (about 9.81 "
@@ -70,7 +72,7 @@ SIGNALS = {sig.name: sig for sig in (
 )}
 
 #: the signals a motor program's trigger may read (the accelerometer)
-TRIGGER_SIGNALS = ("accel_x", "accel_y")
+TRIGGER_SIGNALS = ("accel_x", "accel_back", "accel_y")
 
 
 def parse_signal(text, joint_names, src, key):

@@ -295,7 +295,7 @@ def test_start_pulses_phase_joint_groups_by_their_delay():
 
 
 # ---------------------------------------------------------------- programs and triggers
-PROGRAM = {"threshold": 4.0, "window": 0.03, "rise": None, "sustained": None,
+PROGRAM = {"name": "recovery", "threshold": 4.0, "window": 0.03, "rise": None, "sustained": None,
            "trigger": "accel_x", "pulse": 2.0, "pulse_duration": 0.05,
            "patterns": {"stiff": {"sigma_f": 1.0, "sigma_s": 9.0, "factor": 0.5}},
            "joints": {"LHipPitch": ("stiff", -1, {"alpha_MLR": 7.0}, {"ES": {"theta": 2.5}})},
@@ -404,7 +404,7 @@ def switch_setup(program, enabled=True):
     pulses.add(0.0, 100.0, np.ones(6))                 # a reset under way
     alpha = groups["PF"].variables["alpha_MLR"].get_value()
     ramp = StartupRamp({"ramp": 5.0, "cells": np.ones(6, bool)}, alpha, DT)
-    sw = ProgramSwitch(spec, groups, [(0, spec.joints[0].sensors["ES"])], program, ramp,
+    sw = ProgramSwitch(spec, groups, [(0, spec.joints[0].sensors["ES"])], [program], ramp,
                        pulses, DT, enabled=enabled)
     return sw, groups, pulses, ramp
 
@@ -425,6 +425,34 @@ def test_program_switch_writes_the_program_once_after_the_quiet_start():
     assert pulses.render([1.02, 1.1])[0].tolist() == [-1.0, 1.0, 0, 0, 0, 0]
     assert not pulses.render([1.1]).any()
     assert sw.mirrored is False
+
+
+def test_each_program_has_its_own_trigger_and_the_first_to_fire_switches_alone():
+    front = dict(PROGRAM, name="front", trigger="accel_back",
+                 joints={"LHipPitch": ("stiff", 1, {"alpha_MLR": 3.0}, {})})
+    spec = fake_spec(sensors={"LHipPitch": {"ES": "angle"}})
+
+    def switch(programs):
+        groups = {"RG": FakeGroup(sigma_f=np.full(6, 1.5), sigma_s=np.full(6, 4.6)),
+                  "PF": FakeGroup(alpha_MLR=np.full(6, 4.0)), "SN": FakeGroup(theta=np.zeros(1))}
+        alpha = groups["PF"].variables["alpha_MLR"].get_value()
+        ramp = StartupRamp({"ramp": 5.0, "cells": np.ones(6, bool)}, alpha, DT)
+        return ProgramSwitch(spec, groups, [(0, spec.joints[0].sensors["ES"])], programs,
+                             ramp, Pulses(6), DT), alpha
+    t = QUIET_START + DT
+    from_front = reading(accel=np.array([-20.0, 0.0, 9.8]))
+    sw, alpha = switch([PROGRAM, front])
+    assert sw.step(from_front, t) and sw.program["name"] == "front"
+    assert alpha.tolist() == [3.0, 3.0] + [4.0] * 4
+    # the other program's trigger fires now, but one program runs: no second switch
+    assert not sw.step(reading(accel=np.array([20.0, 0.0, 9.8])), t + DT)
+    assert sw.switches == [[t, None, "front"]] and alpha[0] == 3.0
+    sw, alpha = switch([PROGRAM, front])
+    assert sw.step(reading(accel=np.array([20.0, 0.0, 9.8])), t)
+    assert sw.switches == [[t, None, "recovery"]] and alpha[0] == 7.0
+    # without the front program a push from the front switches nothing
+    sw, _ = switch([PROGRAM])
+    assert not any(sw.step(from_front, t + k * DT) for k in range(20))
 
 
 def test_program_switch_mirrors_by_load_and_obeys_the_reflex_flag():
@@ -479,7 +507,7 @@ def test_a_resume_program_hands_back_to_walking_once_the_body_stands():
         t += DT
         sw.step(standing, t)
         assert t < t0 + RESUME["after"] + 1.0
-    assert sw.resumed_at == t and sw.switches == [[t0, t]] and sw.active
+    assert sw.resumed_at == t and sw.switches == [[t0, t, "recovery"]] and sw.active
     assert not pulses.render([t + DT]).any()                # the program's pulse is gone
     sigma_s = groups["RG"].variables["sigma_s"].get_value()
     alpha = groups["PF"].variables["alpha_MLR"].get_value()
@@ -501,14 +529,15 @@ def test_a_resume_program_hands_back_to_walking_once_the_body_stands():
     t = t + RESUME["blend"]
     assert not sw.step(pushed, t + QUIET_START)             # a quiet second
     assert sw.step(pushed, t + QUIET_START + DT) and sw.switches[-1] == [t + QUIET_START + DT,
-                                                                          None]
+                                                                          None, "recovery"]
     assert sw.switched_at == t0
 
 
 def test_after_the_hand_back_the_ramp_aims_where_it_aimed_before_the_program():
-    sw, groups, _, ramp = switch_setup(dict(PROGRAM, resume=dict(RESUME, blend=0.0)))
+    program = dict(PROGRAM, resume=dict(RESUME, blend=0.0))
+    sw, groups, _, ramp = switch_setup(program)
     alpha = groups["PF"].variables["alpha_MLR"].get_value()
-    sw.switch(sw.program, reading(), 1.0)
+    sw.switch(program, reading(), 1.0)
     assert ramp.full[:2].tolist() == [7.0, 7.0]             # the program's aim
     standing = reading(fsr=np.full((2, 4), 5.0), torso_rpy=np.zeros(3), gyro=np.zeros(3),
                        accel=np.array([0.0, 0.0, 9.8]))

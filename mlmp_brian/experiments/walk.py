@@ -219,6 +219,7 @@ def _loop_facts(loop, rec, failure, wall, config):
         "program_switched_at_s": loop.program_switched_at,
         "program_resumed_at_s": loop.program_resumed_at,
         "program_switches": loop.program_switches,
+        "program": loop.program_name,
         "program_mirrored": loop.program_mirrored,
         "total_mass_kg": loop.body.total_mass(),
         "ball_impulses_ns": loop.body.ball_impulses(),
@@ -317,6 +318,7 @@ def summary_of(sc, config, facts, seed, settings):
     out["program_switched_at_s"] = facts["program_switched_at_s"]
     out["program_resumed_at_s"] = facts["program_resumed_at_s"]
     out["program_switches"] = facts["program_switches"]
+    out["program"] = facts["program"]
     out["program_mirrored"] = facts["program_mirrored"]
     out["walking_time_s"] = g["walking_time_s"]
     out["total_mass_kg"] = facts["total_mass_kg"]

@@ -160,9 +160,27 @@ class Upright:
                 and float(self._share.mean(axis=0).min()) >= self.resume["load"])
 
 
+class _Watched:
+    """One program's receptors: its :class:`Trigger`, its rise gates and its
+    :class:`Upright` (None without ``resume``)."""
+
+    def __init__(self, program, control_dt):
+        self.program = program
+        self.trigger = Trigger(program, control_dt)
+        self.rise_gates = tuple(program.get(k) for k in ("rise_max_slope", "rise_min_vertical",
+                                                         "rise_min_level"))
+        resume = program.get("resume")
+        self.upright = Upright(resume, control_dt) if resume is not None else None
+
+
 class ProgramSwitch:
-    """Watch a motor program's trigger, switch the network to it, and (with the
-    program's ``resume``) back to walking once the body stands again.
+    """Watch the motor programs' triggers, switch the network to the first that fires,
+    and (with its ``resume``) back to walking once the body stands again.
+
+    Every program's receptors read the accelerometer on every tick; while none runs,
+    the first program in the file's order whose trigger fires switches (a push from
+    behind and one from the front each have their own program and trigger).  While a
+    program runs or hands back, no other switches.
 
     Parameters
     ----------
@@ -172,8 +190,8 @@ class ProgramSwitch:
         ``sigma_f``/``sigma_s``, PF shape parameters and SN parameters in place.
     sensors : list of (int, SensorSpec)
         The SN neurons in order (``CPG.sensors``).
-    program : dict or None
-        The parsed program; None: nothing to switch to.
+    programs : list of dict
+        The parsed programs, in the file's order; empty: nothing to switch to.
     ramp : StartupRamp
         Told of a PF ``alpha_MLR`` the program sets (the ramp aims there).
     pulses : Pulses
@@ -181,7 +199,7 @@ class ProgramSwitch:
     control_dt : float
         Control tick (s).
     enabled : bool
-        Whether the trigger may switch (``LoopConfig.reflex``).
+        Whether the triggers may switch (``LoopConfig.reflex``).
 
     Attributes
     ----------
@@ -190,25 +208,26 @@ class ProgramSwitch:
     resumed_at : float or None
         Time the body was judged upright after the first switch and the walking
         values began to come back (s).
-    switches : list of [float, float or None]
-        Every switch's time and the time walking resumed after it (None: not yet).
+    switches : list of [float, float or None, str]
+        Every switch's time, the time walking resumed after it (None: not yet) and
+        the program's name.
     active : bool
         Whether a program runs or hands back now (the descending controller holds
         meanwhile).
     mirrored : bool or None
         Whether the first switch swapped left and right (``mirror_by_load``).
+    program : dict or None
+        The program running or handing back now, else the last one that ran.
     """
 
-    def __init__(self, spec, groups, sensors, program, ramp, pulses, control_dt, enabled=True):
-        self.spec, self.groups, self.program = spec, groups, program
+    def __init__(self, spec, groups, sensors, programs, ramp, pulses, control_dt, enabled=True):
+        self.spec, self.groups = spec, groups
         self.ramp, self.pulses, self.enabled = ramp, pulses, enabled
         self._sn_index = {(jj, s.name): n for n, (jj, s) in enumerate(sensors)}
-        self.trigger = Trigger(program, control_dt) if program is not None else None
-        self._rise_gates = (tuple(program.get(k) for k in ("rise_max_slope", "rise_min_vertical",
-                                                           "rise_min_level"))
-                            if program is not None else (None, None, None))
-        resume = program.get("resume") if program is not None else None
-        self.upright = Upright(resume, control_dt) if resume is not None else None
+        self._dt = control_dt
+        self._watched = [_Watched(p, control_dt) for p in programs]
+        self._running = None        # the _Watched of the program running now
+        self.program = None
         self.switched_at = None
         self.resumed_at = None
         self.switches = []
@@ -220,34 +239,40 @@ class ProgramSwitch:
         self._quiet_until = QUIET_START
 
     def step(self, sensors, t, slope=None):
-        """Feed the trigger the tick's reading; switch if it fires (after the quiet
-        start, once).  ``slope``: the descending controller's slope estimate (deg),
-        None without one; steeper than the program's ``rise_max_slope``, the upward
-        reading under its ``rise_min_vertical`` or the trigger's reading under its
-        ``rise_min_level``, the rise receptor is off.
+        """Feed every trigger the tick's reading; switch to the first that fires
+        (after the quiet start; again only after a hand-back).  ``slope``: the
+        descending controller's slope estimate (deg), None without one; steeper than
+        a program's ``rise_max_slope``, the upward reading under its
+        ``rise_min_vertical`` or its trigger's reading under its ``rise_min_level``,
+        that program's rise receptor is off.
         Returns whether it switched."""
-        if self.program is None:
+        if not self._watched:
             return False
-        value = SIGNALS[self.program["trigger"]].read(sensors, None)
-        fired = self.trigger.step(value, rise_on=self._rise_on(sensors, slope, value))
+        fired = None
+        for w in self._watched:
+            value = SIGNALS[w.program["trigger"]].read(sensors, None)
+            if w.trigger.step(value, rise_on=self._rise_on(w, sensors, slope, value)) \
+                    and fired is None:
+                fired = w
         if self.active:
+            upright = self._running.upright
             if self._blend is not None:
                 self._hand_back(t)
-            elif self.upright is not None and self.upright.step(sensors,
-                                                                t - self.switches[-1][0]):
+            elif upright is not None and upright.step(sensors, t - self.switches[-1][0]):
                 self.walk_again(t)
             return False
-        if (self.enabled and t > self._quiet_until and fired
-                and (self.switched_at is None or self.upright is not None)):
-            self.switch(self.program, sensors, t)
+        if (self.enabled and t > self._quiet_until and fired is not None
+                and (self._running is None or self._running.upright is not None)):
+            self.switch(fired.program, sensors, t)
             return True
         return False
 
-    def _rise_on(self, sensors, slope, value):
-        """Whether the rise receptor may fire now: the slope estimate within
-        ``rise_max_slope``, the upward reading at least ``rise_min_vertical`` and the
-        trigger's reading ``value`` at least ``rise_min_level``."""
-        steep, low, level = self._rise_gates
+    @staticmethod
+    def _rise_on(watched, sensors, slope, value):
+        """Whether a program's rise receptor may fire now: the slope estimate within
+        its ``rise_max_slope``, the upward reading at least its ``rise_min_vertical``
+        and its trigger's reading ``value`` at least its ``rise_min_level``."""
+        steep, low, level = watched.rise_gates
         if steep is not None and slope is not None and abs(slope) > steep:
             return False
         if level is not None and value < level:
@@ -346,6 +371,9 @@ class ProgramSwitch:
         self.pulses.add(t, t + program["pulse_duration"], pulse)
         self._saved = saved
         self.active = True
-        self.switches.append([t, None])
+        self.program = program
+        self._running = next((w for w in self._watched if w.program is program), None) \
+            or _Watched(program, self._dt)
+        self.switches.append([t, None, program["name"]])
         if self.switched_at is None:
             self.switched_at = t
