@@ -501,14 +501,22 @@ def test_a_tune_file_searches_the_recovery_program(tmp_path):
             "programs.recovery.joints.RAnklePitch.SN.VF.alpha"} <= keys
 
 
-RETIRED = Path(__file__).resolve().parents[1] / "docs" / "lab-notes" / \
-    "2026-12-17-retired-circuits" / "networks" / "tunes"
+LAB_NOTES = Path(__file__).resolve().parents[1] / "docs" / "lab-notes"
+#: the searches kept with lab notes (the retired circuits', the front push's)
+RECORDED = sorted(LAB_NOTES.glob("*/networks/tunes/*.toml"))
 
 
-@pytest.mark.parametrize("name", sorted(p.stem for p in RETIRED.glob("*.toml")))
-def test_the_retired_circuits_searches_still_check(name):
-    """Every search ships: the retired circuits' tune files find their circuits in the
-    record's own networks/ folder (the tune file's parent) and pass the check."""
-    tune = load_tune(RETIRED / f"{name}.toml")
+def test_the_lab_notes_keep_their_searches():
+    names = {(p.parts[-4], p.stem) for p in RECORDED}
+    assert ("2026-12-17-retired-circuits", "nao_walking_push") in names
+    assert ("2026-12-25-front-push", "nao_walking_recovery_front") in names
+
+
+@pytest.mark.parametrize("path", RECORDED, ids=lambda p: f"{p.parts[-4]}/{p.stem}")
+def test_the_recorded_searches_still_check(path):
+    """Every search ships: the tune files kept with lab notes (the retired circuits', a
+    search not adopted) find their circuits in the record's own networks/ folder (the
+    tune file's parent) and pass the check."""
+    tune = load_tune(path)
     check_tune(tune)
-    assert Path(tune.base).parent == RETIRED.parent
+    assert Path(tune.base).parent == path.parent.parent
