@@ -6,6 +6,7 @@ behavioural checks of the issue take minutes and are marked ``slow``
 """
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -219,6 +220,26 @@ def test_schedule_during_the_startup_ramp_is_where_the_ramp_aims(tmp_path):
 
 
 # ------------------------------------------------------------- analyses
+#: the walking circuit with a second program, for pushes from the front (not shipped:
+#: docs/lab-notes/2026-12-25-front-push.md)
+WITH_FRONT = (Path(__file__).resolve().parents[1] / "docs" / "lab-notes" / "2026-12-25-front-push"
+              / "networks" / "nao_walking_front.toml")
+
+
+@pytest.mark.parametrize("direction, program", [(0, "recovery"), (180, "recovery_front")])
+def test_each_push_switches_the_program_whose_trigger_reads_its_direction(tmp_path, direction,
+                                                                        program):
+    """Two programs in one circuit: 34 N for 0.1 s at 1.5 s from behind switches
+    `recovery` (its trigger reads accel_x), from the front `recovery_front` (accel_back),
+    and only that one.  Measured (seed 0): at 1.56 s and 1.53 s; the pushes read 7-10
+    m/s^2 against the triggers' 6-7.5."""
+    rc, _, s = _walk(tmp_path, "--network", str(WITH_FRONT), "--duration", "1.7",
+                     "--push", f"34:0.1:1.5:{direction}")
+    assert rc == 0
+    assert s["program"] == program and 1.5 < s["program_switched_at_s"] <= 1.6 + 1e-9
+    assert [sw[2] for sw in s["program_switches"]] == [program]
+
+
 def test_landings_ignore_chatter():
     t = np.arange(0, 2, 0.01)
     contact = np.ones((len(t), 2), bool)
