@@ -219,7 +219,7 @@ def test_schedule_during_the_startup_ramp_is_where_the_ramp_aims(tmp_path):
     assert a[late, 2 * left + 1] == pytest.approx(0.3 * a[late, 2 * right + 1], rel=1e-3)
 
 
-# ------------------------------------------------------------- analyses
+# ------------------------------------------------------------- two programs
 #: the walking circuit with a second program, for pushes from the front (not shipped:
 #: docs/lab-notes/2026-12-25-front-push.md)
 WITH_FRONT = (Path(__file__).resolve().parents[1] / "docs" / "lab-notes" / "2026-12-25-front-push"
@@ -240,6 +240,7 @@ def test_each_push_switches_the_program_whose_trigger_reads_its_direction(tmp_pa
     assert [sw[2] for sw in s["program_switches"]] == [program]
 
 
+# ------------------------------------------------------------- analyses
 def test_landings_ignore_chatter():
     t = np.arange(0, 2, 0.01)
     contact = np.ones((len(t), 2), bool)
