@@ -396,7 +396,7 @@ def test_sustained_trigger_needs_every_tick_above_its_level():
     assert fire_ticks(prog, [3, 3, 0, 3, 3, 3, 3]) == [5, 6]
 
 
-def switch_setup(program, enabled=True):
+def switch_setup(*programs, enabled=True):
     spec = fake_spec(sensors={"LHipPitch": {"ES": "angle"}})
     groups = {"RG": FakeGroup(sigma_f=np.full(6, 1.5), sigma_s=np.full(6, 4.6)),
               "PF": FakeGroup(alpha_MLR=np.full(6, 4.0)), "SN": FakeGroup(theta=np.zeros(1))}
@@ -404,7 +404,7 @@ def switch_setup(program, enabled=True):
     pulses.add(0.0, 100.0, np.ones(6))                 # a reset under way
     alpha = groups["PF"].variables["alpha_MLR"].get_value()
     ramp = StartupRamp({"ramp": 5.0, "cells": np.ones(6, bool)}, alpha, DT)
-    sw = ProgramSwitch(spec, groups, [(0, spec.joints[0].sensors["ES"])], [program], ramp,
+    sw = ProgramSwitch(spec, groups, [(0, spec.joints[0].sensors["ES"])], list(programs), ramp,
                        pulses, DT, enabled=enabled)
     return sw, groups, pulses, ramp
 
@@ -430,28 +430,23 @@ def test_program_switch_writes_the_program_once_after_the_quiet_start():
 def test_each_program_has_its_own_trigger_and_the_first_to_fire_switches_alone():
     front = dict(PROGRAM, name="front", trigger="accel_back",
                  joints={"LHipPitch": ("stiff", 1, {"alpha_MLR": 3.0}, {})})
-    spec = fake_spec(sensors={"LHipPitch": {"ES": "angle"}})
 
-    def switch(programs):
-        groups = {"RG": FakeGroup(sigma_f=np.full(6, 1.5), sigma_s=np.full(6, 4.6)),
-                  "PF": FakeGroup(alpha_MLR=np.full(6, 4.0)), "SN": FakeGroup(theta=np.zeros(1))}
-        alpha = groups["PF"].variables["alpha_MLR"].get_value()
-        ramp = StartupRamp({"ramp": 5.0, "cells": np.ones(6, bool)}, alpha, DT)
-        return ProgramSwitch(spec, groups, [(0, spec.joints[0].sensors["ES"])], programs,
-                             ramp, Pulses(6), DT), alpha
+    def switch(*programs):
+        sw, groups, _, _ = switch_setup(*programs)
+        return sw, groups["PF"].variables["alpha_MLR"].get_value()
     t = QUIET_START + DT
     from_front = reading(accel=np.array([-20.0, 0.0, 9.8]))
-    sw, alpha = switch([PROGRAM, front])
+    sw, alpha = switch(PROGRAM, front)
     assert sw.step(from_front, t) and sw.program["name"] == "front"
     assert alpha.tolist() == [3.0, 3.0] + [4.0] * 4
     # the other program's trigger fires now, but one program runs: no second switch
     assert not sw.step(reading(accel=np.array([20.0, 0.0, 9.8])), t + DT)
     assert sw.switches == [[t, None, "front"]] and alpha[0] == 3.0
-    sw, alpha = switch([PROGRAM, front])
+    sw, alpha = switch(PROGRAM, front)
     assert sw.step(reading(accel=np.array([20.0, 0.0, 9.8])), t)
     assert sw.switches == [[t, None, "recovery"]] and alpha[0] == 7.0
     # without the front program a push from the front switches nothing
-    sw, _ = switch([PROGRAM])
+    sw, _ = switch(PROGRAM)
     assert not any(sw.step(from_front, t + k * DT) for k in range(20))
 
 

@@ -166,11 +166,28 @@ class _Watched:
 
     def __init__(self, program, control_dt):
         self.program = program
+        self.signal = SIGNALS[program["trigger"]]
         self.trigger = Trigger(program, control_dt)
         self.rise_gates = tuple(program.get(k) for k in ("rise_max_slope", "rise_min_vertical",
                                                          "rise_min_level"))
         resume = program.get("resume")
         self.upright = Upright(resume, control_dt) if resume is not None else None
+
+    def fires(self, sensors, slope):
+        """Feed the trigger this tick's reading; whether any of its receptors fires."""
+        value = self.signal.read(sensors, None)
+        return self.trigger.step(value, rise_on=self._rise_on(sensors, slope, value))
+
+    def _rise_on(self, sensors, slope, value):
+        """Whether the rise receptor may fire now: the slope estimate within
+        ``rise_max_slope``, the upward reading at least ``rise_min_vertical`` and the
+        trigger's reading ``value`` at least ``rise_min_level``."""
+        steep, low, level = self.rise_gates
+        if steep is not None and slope is not None and abs(slope) > steep:
+            return False
+        if level is not None and value < level:
+            return False
+        return low is None or SIGNALS["accel_z"].read(sensors, None) >= low
 
 
 class ProgramSwitch:
@@ -226,8 +243,7 @@ class ProgramSwitch:
         self._sn_index = {(jj, s.name): n for n, (jj, s) in enumerate(sensors)}
         self._dt = control_dt
         self._watched = [_Watched(p, control_dt) for p in programs]
-        self._running = None        # the _Watched of the program running now
-        self.program = None
+        self._running = None        # the _Watched of the program running (or last run)
         self.switched_at = None
         self.resumed_at = None
         self.switches = []
@@ -248,12 +264,7 @@ class ProgramSwitch:
         Returns whether it switched."""
         if not self._watched:
             return False
-        fired = None
-        for w in self._watched:
-            value = SIGNALS[w.program["trigger"]].read(sensors, None)
-            if w.trigger.step(value, rise_on=self._rise_on(w, sensors, slope, value)) \
-                    and fired is None:
-                fired = w
+        fired = [w for w in self._watched if w.fires(sensors, slope)]   # every trigger steps
         if self.active:
             upright = self._running.upright
             if self._blend is not None:
@@ -261,23 +272,17 @@ class ProgramSwitch:
             elif upright is not None and upright.step(sensors, t - self.switches[-1][0]):
                 self.walk_again(t)
             return False
-        if (self.enabled and t > self._quiet_until and fired is not None
+        if (self.enabled and t > self._quiet_until and fired
                 and (self._running is None or self._running.upright is not None)):
-            self.switch(fired.program, sensors, t)
+            self.switch(fired[0].program, sensors, t)
             return True
         return False
 
-    @staticmethod
-    def _rise_on(watched, sensors, slope, value):
-        """Whether a program's rise receptor may fire now: the slope estimate within
-        its ``rise_max_slope``, the upward reading at least its ``rise_min_vertical``
-        and its trigger's reading ``value`` at least its ``rise_min_level``."""
-        steep, low, level = watched.rise_gates
-        if steep is not None and slope is not None and abs(slope) > steep:
-            return False
-        if level is not None and value < level:
-            return False
-        return low is None or SIGNALS["accel_z"].read(sensors, None) >= low
+    @property
+    def program(self):
+        """The program running or handing back now, else the last one that ran (None
+        before any switch)."""
+        return None if self._running is None else self._running.program
 
     def walk_again(self, t):
         """Begin handing back to walking at ``t`` (s).
@@ -371,7 +376,6 @@ class ProgramSwitch:
         self.pulses.add(t, t + program["pulse_duration"], pulse)
         self._saved = saved
         self.active = True
-        self.program = program
         self._running = next((w for w in self._watched if w.program is program), None) \
             or _Watched(program, self._dt)
         self.switches.append([t, None, program["name"]])
