@@ -231,12 +231,14 @@ def test_each_push_switches_the_program_whose_trigger_reads_its_direction(tmp_pa
                                                                         program):
     """Two programs in one circuit: 34 N for 0.1 s at 1.5 s from behind switches
     `recovery` (its trigger reads accel_x), from the front `recovery_front` (accel_back),
-    and only that one.  Measured (seed 0): at 1.56 s and 1.53 s; the pushes read 7-10
-    m/s^2 against the triggers' 6-7.5."""
+    and only that one, while the push lasts or just after.  Measured (seeds 0-4): from
+    behind at 1.51-1.56 s, from the front at 1.53-1.58 s; the pushes read 7-10 m/s^2
+    against the triggers' 6-7.5.  Which program switches is the claim; the time only
+    bounds it to this push."""
     rc, _, s = _walk(tmp_path, "--network", str(WITH_FRONT), "--duration", "1.7",
                      "--push", f"34:0.1:1.5:{direction}")
     assert rc == 0
-    assert s["program"] == program and 1.5 < s["program_switched_at_s"] <= 1.6 + 1e-9
+    assert s["program"] == program and 1.5 < s["program_switched_at_s"] <= 1.65 + 1e-9
     assert [sw[2] for sw in s["program_switches"]] == [program]
 
 
